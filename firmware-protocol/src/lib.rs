@@ -1,0 +1,2 @@
+//! Wire protocol of the vibrotwin sensor gateway (work in progress).
+#![no_std]

@@ -1,0 +1,1 @@
+//! vibrotwin's DEM engine (work in progress).

@@ -1,0 +1,2 @@
+//! vibrotwin: controller and digital twin of a finned vibratory conveyor.
+fn main() {}
