@@ -1,0 +1,21 @@
+//! Command-line interface: one file per subcommand, each a `clap::Args` struct with `run()`.
+
+use clap::{Parser, Subcommand};
+
+/// vibrotwin: controller and digital twin of a finned vibratory conveyor.
+#[derive(Debug, Parser)]
+#[command(name = "vibrotwin", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {}
+
+impl Cli {
+    /// Runs the chosen subcommand.
+    pub fn run(self) -> anyhow::Result<()> {
+        match self.command {}
+    }
+}

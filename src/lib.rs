@@ -1,0 +1,6 @@
+//! Host side of vibrotwin: configs, drivers, bench control, the twin, and the CLI.
+//!
+//! The engine lives in the `sim` crate and the sensor-gateway wire format in
+//! `firmware-protocol`; this crate joins them to files, serial ports and people.
+
+pub mod cli;
