@@ -1,0 +1,226 @@
+//! Builds a [`Simulation`] from parts, checking everything once: materials and pairs,
+//! the contact model, the time step against the Rayleigh time, insertion regions.
+
+use crate::contact::{ContactModel, ModelSpec};
+use crate::error::SimError;
+use crate::insertion::{Inserter, InsertionSpec};
+use crate::material::{Material, MaterialId, MaterialTable, PairCoefficients};
+use crate::motion::{Fixed, WallMotion};
+use crate::particles::{NewParticle, Particles};
+use crate::sanity::Limits;
+use crate::simulation::Simulation;
+use crate::timestep::{self, ResolvedStep, TimeStep};
+use crate::wall::Wall;
+use crate::world::{Sink, WallBody, World};
+use crate::Vec3;
+
+#[derive(Debug)]
+pub struct SimulationBuilder {
+    materials: MaterialTable,
+    bodies: Vec<WallBody>,
+    walls: Vec<Wall>,
+    particles: Vec<NewParticle>,
+    inserters: Vec<InsertionSpec>,
+    sinks: Vec<Sink>,
+    gravity: Vec3,
+    time_step: TimeStep,
+    model: ModelSpec,
+    skin: Option<f64>,
+    threads: usize,
+    limits: Limits,
+}
+
+impl Default for SimulationBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl SimulationBuilder {
+    /// An empty world with body 0, the fixed ground.
+    pub fn new() -> Self {
+        SimulationBuilder {
+            materials: MaterialTable::default(),
+            bodies: vec![WallBody {
+                name: "ground".into(),
+                motion: Box::new(Fixed),
+                disp: Vec3::zeros(),
+                vel: Vec3::zeros(),
+            }],
+            walls: Vec::new(),
+            particles: Vec::new(),
+            inserters: Vec::new(),
+            sinks: Vec::new(),
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            time_step: TimeStep::RayleighFraction(0.25),
+            model: ModelSpec::default(),
+            skin: None,
+            threads: 1,
+            limits: Limits::default(),
+        }
+    }
+
+    pub fn material(&mut self, m: Material) -> MaterialId {
+        self.materials.add(m)
+    }
+
+    pub fn pair(&mut self, a: MaterialId, b: MaterialId, c: PairCoefficients) -> &mut Self {
+        self.materials.set_pair(a, b, c);
+        self
+    }
+
+    /// Adds a moving body; returns its index for walls and sinks.
+    pub fn body(&mut self, name: &str, motion: Box<dyn WallMotion>) -> usize {
+        self.bodies.push(WallBody {
+            name: name.into(),
+            disp: motion.displacement(0.0),
+            vel: motion.velocity(0.0),
+            motion,
+        });
+        self.bodies.len() - 1
+    }
+
+    pub fn wall(&mut self, w: Wall) -> &mut Self {
+        self.walls.push(w);
+        self
+    }
+
+    pub fn walls(&mut self, w: impl IntoIterator<Item = Wall>) -> &mut Self {
+        self.walls.extend(w);
+        self
+    }
+
+    pub fn particle(&mut self, p: NewParticle) -> &mut Self {
+        self.particles.push(p);
+        self
+    }
+
+    pub fn insertion(&mut self, s: InsertionSpec) -> &mut Self {
+        self.inserters.push(s);
+        self
+    }
+
+    pub fn sink(&mut self, s: Sink) -> &mut Self {
+        self.sinks.push(s);
+        self
+    }
+
+    pub fn gravity(&mut self, g: Vec3) -> &mut Self {
+        self.gravity = g;
+        self
+    }
+
+    pub fn time_step(&mut self, t: TimeStep) -> &mut Self {
+        self.time_step = t;
+        self
+    }
+
+    pub fn model(&mut self, m: ModelSpec) -> &mut Self {
+        self.model = m;
+        self
+    }
+
+    /// Verlet skin (m); default 0.4 of the largest radius.
+    pub fn skin(&mut self, s: f64) -> &mut Self {
+        self.skin = Some(s);
+        self
+    }
+
+    pub fn threads(&mut self, n: usize) -> &mut Self {
+        self.threads = n;
+        self
+    }
+
+    pub fn limits(&mut self, l: Limits) -> &mut Self {
+        self.limits = l;
+        self
+    }
+
+    /// Checks everything and builds the simulation.
+    pub fn build(self) -> Result<Simulation, SimError> {
+        let mut materials = self.materials;
+        materials.finalize()?;
+        let model = ContactModel::from_spec(&self.model)?;
+        let mat = |id: MaterialId, field: &str| {
+            materials
+                .material(id)
+                .copied()
+                .ok_or_else(|| SimError::invalid(field, format!("no material {id}")))
+        };
+        let mut radii = Vec::new();
+        for (k, p) in self.particles.iter().enumerate() {
+            if !(p.radius > 0.0 && p.radius.is_finite()) {
+                return Err(SimError::invalid(
+                    format!("particles[{k}].radius"),
+                    "must be > 0",
+                ));
+            }
+            radii.push((
+                p.radius,
+                mat(p.material, &format!("particles[{k}].material"))?,
+            ));
+        }
+        for (k, s) in self.inserters.iter().enumerate() {
+            s.validate()?;
+            radii.push((
+                s.radius,
+                mat(s.material, &format!("insertion[{k}].material"))?,
+            ));
+        }
+        for w in &self.walls {
+            mat(w.material, &format!("walls.{}.material", w.name))?;
+            if w.body >= self.bodies.len() {
+                return Err(SimError::invalid(
+                    format!("walls.{}.body", w.name),
+                    "no such body",
+                ));
+            }
+        }
+        for s in &self.sinks {
+            if s.body >= self.bodies.len() {
+                return Err(SimError::invalid(
+                    format!("sinks.{}.body", s.name),
+                    "no such body",
+                ));
+            }
+        }
+        let step: ResolvedStep = timestep::resolve(self.time_step, radii.iter().copied())?;
+        let rmax = radii.iter().map(|(r, _)| *r).fold(0.0, f64::max);
+        let skin = self.skin.unwrap_or(0.4 * rmax);
+        if !(skin > 0.0 && skin.is_finite()) {
+            return Err(SimError::invalid("neighbor.skin", "must be > 0"));
+        }
+        let mut particles = Particles::default();
+        for (k, p) in self.particles.iter().enumerate() {
+            let density = mat(p.material, "particles.material")?.density;
+            particles.push(k as u64, p, density);
+        }
+        let inserters = self
+            .inserters
+            .into_iter()
+            .map(Inserter::new)
+            .collect::<Result<Vec<_>, _>>()?;
+        let world = World {
+            next_id: particles.len() as u64,
+            particles,
+            materials,
+            walls: self.walls,
+            bodies: self.bodies,
+            gravity: self.gravity,
+            sinks: self.sinks,
+            removed: Vec::new(),
+            dt: step.dt,
+            time: 0.0,
+            step: 0,
+        };
+        Simulation::new(
+            world,
+            model,
+            skin,
+            inserters,
+            self.limits,
+            step,
+            self.threads,
+        )
+    }
+}

@@ -1,0 +1,171 @@
+//! Per-contact history storage and its carry-over. Pair history lives beside the Verlet
+//! list (one slot per listed pair); wall history is keyed by (particle, wall, feature).
+//! Both are kept sorted, so carrying history across a list rebuild or a particle removal
+//! is a linear merge: no hashing, no allocation once warm.
+
+/// History of the pairs of the Verlet list, `stride` f64 per pair.
+#[derive(Debug, Clone, Default)]
+pub struct PairHistory {
+    pub stride: usize,
+    pub data: Vec<f64>,
+    pub touching: Vec<bool>,
+}
+
+impl PairHistory {
+    pub fn new(stride: usize) -> Self {
+        PairHistory {
+            stride,
+            ..Default::default()
+        }
+    }
+
+    /// Moves history from `old_pairs` to `new_pairs` (both sorted), keeping it for the
+    /// pairs in both and starting the new ones empty.
+    pub fn carry(&mut self, old_pairs: &[[u32; 2]], new_pairs: &[[u32; 2]], spare: &mut Self) {
+        spare.stride = self.stride;
+        spare.data.clear();
+        spare.data.resize(new_pairs.len() * self.stride, 0.0);
+        spare.touching.clear();
+        spare.touching.resize(new_pairs.len(), false);
+        let mut k = 0usize;
+        for (m, p) in new_pairs.iter().enumerate() {
+            while k < old_pairs.len() && old_pairs[k] < *p {
+                k += 1;
+            }
+            if k < old_pairs.len() && old_pairs[k] == *p && self.touching[k] {
+                let s = self.stride;
+                spare.data[m * s..(m + 1) * s].copy_from_slice(&self.data[k * s..(k + 1) * s]);
+                spare.touching[m] = true;
+            }
+        }
+        std::mem::swap(self, spare);
+    }
+
+    pub fn clear_slot(&mut self, k: usize) {
+        let s = self.stride;
+        self.data[k * s..(k + 1) * s].fill(0.0);
+        self.touching[k] = false;
+    }
+}
+
+/// Renumbers pairs after particles were removed (`map[old] = new`, `u32::MAX` for
+/// removed), dropping pairs with a removed particle and their history. The map is
+/// monotone, so the list stays sorted.
+pub fn remap_pairs(pairs: &mut Vec<[u32; 2]>, hist: &mut PairHistory, map: &[u32]) {
+    let s = hist.stride;
+    let mut w = 0usize;
+    for k in 0..pairs.len() {
+        let [i, j] = pairs[k];
+        let (a, b) = (map[i as usize], map[j as usize]);
+        if a != u32::MAX && b != u32::MAX {
+            pairs[w] = [a, b];
+            if w != k {
+                hist.data.copy_within(k * s..(k + 1) * s, w * s);
+                hist.touching[w] = hist.touching[k];
+            }
+            w += 1;
+        }
+    }
+    pairs.truncate(w);
+    hist.data.truncate(w * s);
+    hist.touching.truncate(w);
+}
+
+/// Identity of a wall contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct WallKey {
+    pub particle: u32,
+    pub wall: u32,
+    pub feature: u32,
+}
+
+/// History of the wall contacts of the last step, sorted by key.
+#[derive(Debug, Clone, Default)]
+pub struct WallHistory {
+    pub stride: usize,
+    pub keys: Vec<WallKey>,
+    pub data: Vec<f64>,
+}
+
+impl WallHistory {
+    pub fn new(stride: usize) -> Self {
+        WallHistory {
+            stride,
+            ..Default::default()
+        }
+    }
+
+    /// Renumbers particles after a removal and drops the removed ones' contacts.
+    pub fn remap(&mut self, map: &[u32]) {
+        let s = self.stride;
+        let mut w = 0usize;
+        for k in 0..self.keys.len() {
+            let m = map[self.keys[k].particle as usize];
+            if m != u32::MAX {
+                self.keys[w] = WallKey {
+                    particle: m,
+                    ..self.keys[k]
+                };
+                self.data.copy_within(k * s..(k + 1) * s, w * s);
+                w += 1;
+            }
+        }
+        self.keys.truncate(w);
+        self.data.truncate(w * s);
+    }
+}
+
+/// Walks a sorted [`WallHistory`] alongside keys generated in increasing order.
+pub struct WallCursor<'a> {
+    hist: &'a WallHistory,
+    k: usize,
+}
+
+impl<'a> WallCursor<'a> {
+    pub fn new(hist: &'a WallHistory) -> Self {
+        WallCursor { hist, k: 0 }
+    }
+
+    /// The stored history of `key`, if it was in contact last step.
+    pub fn find(&mut self, key: WallKey) -> Option<&'a [f64]> {
+        let keys = &self.hist.keys;
+        while self.k < keys.len() && keys[self.k] < key {
+            self.k += 1;
+        }
+        if self.k < keys.len() && keys[self.k] == key {
+            let s = self.hist.stride;
+            Some(&self.hist.data[self.k * s..(self.k + 1) * s])
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn carry_keeps_touching_pairs_only() {
+        let mut h = PairHistory::new(2);
+        let old = [[0, 1], [0, 2], [1, 2]];
+        h.data = vec![1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+        h.touching = vec![true, false, true];
+        let new = [[0, 1], [0, 3], [1, 2]];
+        let mut spare = PairHistory::default();
+        h.carry(&old, &new, &mut spare);
+        assert_eq!(h.data, vec![1.0, 1.5, 0.0, 0.0, 3.0, 3.5]);
+        assert_eq!(h.touching, vec![true, false, true]);
+    }
+
+    #[test]
+    fn remap_drops_removed_particles() {
+        let mut pairs = vec![[0, 1], [0, 2], [1, 2]];
+        let mut h = PairHistory::new(1);
+        h.data = vec![1.0, 2.0, 3.0];
+        h.touching = vec![true, true, true];
+        remap_pairs(&mut pairs, &mut h, &[0, u32::MAX, 1]);
+        assert_eq!(pairs, vec![[0, 1]]);
+        assert_eq!(h.data, vec![2.0]);
+    }
+}

@@ -1,0 +1,311 @@
+//! Wall motion: one interface for rigid translations of a wall body, with harmonic
+//! drives (A sin(2 pi f t + phi) along any axis, and sums of such terms) and sampled
+//! series (measured displacement samples turned into smooth position and velocity, fed
+//! by the live twin).
+
+use crate::error::SimError;
+use crate::Vec3;
+
+/// A rigid translation of a wall body over time.
+pub trait WallMotion: Send + Sync + std::fmt::Debug {
+    /// Displacement from the rest position at time t (m).
+    fn displacement(&self, t: f64) -> Vec3;
+    /// Velocity at time t (m/s).
+    fn velocity(&self, t: f64) -> Vec3;
+}
+
+/// A wall that does not move.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Fixed;
+
+impl WallMotion for Fixed {
+    fn displacement(&self, _t: f64) -> Vec3 {
+        Vec3::zeros()
+    }
+    fn velocity(&self, _t: f64) -> Vec3 {
+        Vec3::zeros()
+    }
+}
+
+/// One term A sin(2 pi f (t - t0) + phi) along a unit axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HarmonicTerm {
+    pub axis: Vec3,
+    pub amplitude: f64,
+    pub frequency: f64,
+    pub phase: f64,
+}
+
+/// A sum of harmonic terms that starts at `start` (at rest before it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Harmonic {
+    pub start: f64,
+    terms: Vec<HarmonicTerm>,
+}
+
+impl Harmonic {
+    pub fn new(start: f64, terms: Vec<HarmonicTerm>) -> Result<Self, SimError> {
+        let mut terms = terms;
+        for (k, t) in terms.iter_mut().enumerate() {
+            let n = t.axis.norm();
+            if !(n > 0.0 && n.is_finite()) {
+                return Err(SimError::invalid(
+                    format!("drive.terms[{k}].axis"),
+                    "must be a non-zero vector",
+                ));
+            }
+            t.axis /= n;
+            if !(t.amplitude >= 0.0 && t.amplitude.is_finite()) {
+                return Err(SimError::invalid(
+                    format!("drive.terms[{k}].amplitude"),
+                    "must be >= 0",
+                ));
+            }
+            if !(t.frequency > 0.0 && t.frequency.is_finite()) {
+                return Err(SimError::invalid(
+                    format!("drive.terms[{k}].frequency"),
+                    "must be > 0",
+                ));
+            }
+        }
+        Ok(Harmonic { start, terms })
+    }
+
+    /// The lab's drive: x = A sin(2 pi f t) along `axis`, from `start`.
+    pub fn sine(start: f64, axis: Vec3, amplitude: f64, frequency: f64) -> Result<Self, SimError> {
+        Harmonic::new(
+            start,
+            vec![HarmonicTerm {
+                axis,
+                amplitude,
+                frequency,
+                phase: 0.0,
+            }],
+        )
+    }
+
+    pub fn terms(&self) -> &[HarmonicTerm] {
+        &self.terms
+    }
+}
+
+impl WallMotion for Harmonic {
+    fn displacement(&self, t: f64) -> Vec3 {
+        if t < self.start {
+            return self.terms.iter().fold(Vec3::zeros(), |acc, k| {
+                acc + k.axis * (k.amplitude * k.phase.sin())
+            });
+        }
+        let tau = t - self.start;
+        self.terms.iter().fold(Vec3::zeros(), |acc, k| {
+            let w = 2.0 * std::f64::consts::PI * k.frequency;
+            acc + k.axis * (k.amplitude * (w * tau + k.phase).sin())
+        })
+    }
+
+    fn velocity(&self, t: f64) -> Vec3 {
+        if t < self.start {
+            return Vec3::zeros();
+        }
+        let tau = t - self.start;
+        self.terms.iter().fold(Vec3::zeros(), |acc, k| {
+            let w = 2.0 * std::f64::consts::PI * k.frequency;
+            acc + k.axis * (k.amplitude * w * (w * tau + k.phase).cos())
+        })
+    }
+}
+
+/// Displacement samples (t_k, x_k) along an axis, turned into a smooth motion.
+///
+/// Each sample gets a smoothed value and slope from a local least-squares line over the
+/// samples within `half_window` (s) of it, which tames sensor noise before it is
+/// differentiated; between samples a cubic Hermite spline joins those values and slopes,
+/// so the position is C1 and the velocity continuous. Before the first sample the wall
+/// rests at the first value; after the last it holds the last value at rest (the live
+/// twin appends samples as they arrive, so the last interval is always being extended).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sampled {
+    pub axis: Vec3,
+    pub start: f64,
+    half_window: f64,
+    t: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Sampled {
+    /// An empty series along `axis`; sample times are relative to `start`.
+    pub fn new(axis: Vec3, start: f64, half_window: f64) -> Result<Self, SimError> {
+        let n = axis.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return Err(SimError::invalid("drive.axis", "must be a non-zero vector"));
+        }
+        if !(half_window >= 0.0 && half_window.is_finite()) {
+            return Err(SimError::invalid("drive.smoothing_s", "must be >= 0"));
+        }
+        Ok(Sampled {
+            axis: axis / n,
+            start,
+            half_window,
+            t: Vec::new(),
+            x: Vec::new(),
+        })
+    }
+
+    /// Appends a sample; times must increase strictly.
+    pub fn push(&mut self, t: f64, x: f64) -> Result<(), SimError> {
+        if !(t.is_finite() && x.is_finite()) {
+            return Err(SimError::invalid(
+                format!("displacement sample {}", self.t.len()),
+                "is not finite",
+            ));
+        }
+        if let Some(&last) = self.t.last() {
+            if t <= last {
+                return Err(SimError::invalid(
+                    format!("displacement sample {}", self.t.len()),
+                    format!("time {t} s does not increase (previous {last} s)"),
+                ));
+            }
+        }
+        self.t.push(t);
+        self.x.push(x);
+        Ok(())
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Time of the last sample, relative to `start`.
+    pub fn last_time(&self) -> Option<f64> {
+        self.t.last().copied()
+    }
+
+    /// Smoothed value and slope at sample k.
+    fn smoothed(&self, k: usize) -> (f64, f64) {
+        let n = self.t.len();
+        let tk = self.t[k];
+        let mut a = k;
+        while a > 0 && tk - self.t[a - 1] <= self.half_window {
+            a -= 1;
+        }
+        let mut b = k;
+        while b + 1 < n && self.t[b + 1] - tk <= self.half_window {
+            b += 1;
+        }
+        // at least the neighbours, so that the slope is defined
+        let a = if a == k && k > 0 { k - 1 } else { a };
+        let b = if b == k && k + 1 < n { k + 1 } else { b };
+        if a == b {
+            return (self.x[k], 0.0);
+        }
+        let m = (b - a + 1) as f64;
+        let (mut st, mut sx, mut stt, mut stx) = (0.0, 0.0, 0.0, 0.0);
+        for i in a..=b {
+            let dt = self.t[i] - tk;
+            st += dt;
+            sx += self.x[i];
+            stt += dt * dt;
+            stx += dt * self.x[i];
+        }
+        let den = m * stt - st * st;
+        if den <= 0.0 {
+            return (self.x[k], 0.0);
+        }
+        let slope = (m * stx - st * sx) / den;
+        let value = (sx - slope * st) / m;
+        (value, slope)
+    }
+
+    /// Position and velocity along the axis at time t (absolute).
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        let n = self.t.len();
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let tau = t - self.start;
+        if tau <= self.t[0] {
+            return (self.smoothed(0).0, 0.0);
+        }
+        if tau >= self.t[n - 1] {
+            return (self.smoothed(n - 1).0, 0.0);
+        }
+        let k = self.t.partition_point(|&s| s <= tau) - 1;
+        let (t0, t1) = (self.t[k], self.t[k + 1]);
+        let h = t1 - t0;
+        let (x0, v0) = self.smoothed(k);
+        let (x1, v1) = self.smoothed(k + 1);
+        let s = (tau - t0) / h;
+        let (s2, s3) = (s * s, s * s * s);
+        let pos = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+            + (s3 - 2.0 * s2 + s) * h * v0
+            + (-2.0 * s3 + 3.0 * s2) * x1
+            + (s3 - s2) * h * v1;
+        let vel = ((6.0 * s2 - 6.0 * s) * x0
+            + (3.0 * s2 - 4.0 * s + 1.0) * h * v0
+            + (-6.0 * s2 + 6.0 * s) * x1
+            + (3.0 * s2 - 2.0 * s) * h * v1)
+            / h;
+        (pos, vel)
+    }
+}
+
+impl WallMotion for Sampled {
+    fn displacement(&self, t: f64) -> Vec3 {
+        self.axis * self.eval(t).0
+    }
+    fn velocity(&self, t: f64) -> Vec3 {
+        self.axis * self.eval(t).1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn sine_and_its_derivative() {
+        let m = Harmonic::sine(1.0, Vec3::x(), 0.3e-3, 50.0).expect("valid");
+        assert_eq!(m.displacement(0.5), Vec3::zeros());
+        let t = 1.0 + 0.005; // a quarter period in
+        assert!((m.displacement(t).x - 0.3e-3).abs() < 1e-15);
+        assert!(m.velocity(t).x.abs() < 1e-12);
+        assert!((m.velocity(1.0).x - 0.3e-3 * 2.0 * PI * 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sampled_sine_recovers_position_and_velocity() {
+        // 10 kHz samples of the lab drive; no noise, no smoothing.
+        // Cubic Hermite with finite-difference slopes: errors O(h^2) in velocity.
+        let mut s = Sampled::new(Vec3::x(), 0.0, 0.0).expect("valid");
+        let (a, w) = (0.3e-3, 2.0 * PI * 50.0);
+        for k in 0..2000 {
+            let t = k as f64 * 1e-4;
+            s.push(t, a * (w * t).sin()).expect("increasing");
+        }
+        let mut worst_x: f64 = 0.0;
+        let mut worst_v: f64 = 0.0;
+        for k in 0..1000 {
+            let t = 0.01 + k as f64 * 1.37e-4;
+            let (x, v) = s.eval(t);
+            worst_x = worst_x.max((x - a * (w * t).sin()).abs());
+            worst_v = worst_v.max((v - a * w * (w * t).cos()).abs());
+        }
+        // tolerances: 0.1 % of A and 1 % of A w
+        assert!(worst_x < 1e-3 * a, "{worst_x}");
+        assert!(worst_v < 1e-2 * a * w, "{worst_v}");
+    }
+
+    #[test]
+    fn sampled_refuses_time_going_back() {
+        let mut s = Sampled::new(Vec3::x(), 0.0, 0.0).expect("valid");
+        s.push(1.0, 0.0).expect("first");
+        let err = s.push(1.0, 0.0).expect_err("not increasing");
+        assert!(err.to_string().contains("sample 1"), "{err}");
+    }
+}

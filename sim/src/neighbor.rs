@@ -1,0 +1,191 @@
+//! Neighbour search: a cell grid builds a Verlet list of particle pairs within
+//! r_i + r_j + skin; the list is rebuilt only when some particle has moved more than half
+//! the skin since the last build (so no pair can come into contact unseen).
+//!
+//! Pairs are kept sorted by (i, j), i < j: the order contact forces are summed in then
+//! depends only on the particle order, never on when the list was rebuilt or on threads.
+
+use crate::Vec3;
+
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    pub skin: f64,
+    pub pairs: Vec<[u32; 2]>,
+    /// Number of builds so far.
+    pub builds: u64,
+    ref_pos: Vec<Vec3>,
+    forced: bool,
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    sorted: Vec<u32>,
+    row: Vec<u32>,
+}
+
+/// Cells beyond this count make the grid coarser (particles flung far apart).
+const MAX_CELLS: f64 = 8e6;
+
+impl NeighborList {
+    pub fn new(skin: f64) -> Self {
+        NeighborList {
+            skin,
+            forced: true,
+            ..Default::default()
+        }
+    }
+
+    /// Forces a rebuild at the next check (particles were added or removed).
+    pub fn invalidate(&mut self) {
+        self.forced = true;
+    }
+
+    /// Whether some particle has moved more than skin/2 since the last build.
+    pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
+        if self.forced || pos.len() != self.ref_pos.len() {
+            return true;
+        }
+        let lim2 = 0.25 * self.skin * self.skin;
+        pos.iter()
+            .zip(&self.ref_pos)
+            .any(|(p, q)| (p - q).norm_squared() > lim2)
+    }
+
+    /// Rebuilds the pair list.
+    pub fn build(&mut self, pos: &[Vec3], radius: &[f64]) {
+        self.builds += 1;
+        self.forced = false;
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(pos);
+        self.pairs.clear();
+        let n = pos.len();
+        if n < 2 {
+            return;
+        }
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for p in pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let ext = hi - lo;
+        let mut cell = 2.0 * rmax + self.skin;
+        while (ext.x / cell + 1.0) * (ext.y / cell + 1.0) * (ext.z / cell + 1.0) > MAX_CELLS {
+            cell *= 2.0;
+        }
+        let dims = [
+            (ext.x / cell) as usize + 1,
+            (ext.y / cell) as usize + 1,
+            (ext.z / cell) as usize + 1,
+        ];
+        let coord = |p: &Vec3| {
+            [
+                (((p.x - lo.x) / cell) as usize).min(dims[0] - 1),
+                (((p.y - lo.y) / cell) as usize).min(dims[1] - 1),
+                (((p.z - lo.z) / cell) as usize).min(dims[2] - 1),
+            ]
+        };
+        let ncell = dims[0] * dims[1] * dims[2];
+        // counting sort of particles by cell: deterministic, no hashing
+        self.cell_of.clear();
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for p in pos {
+            let c = coord(p);
+            let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+            self.cell_of.push(id as u32);
+            self.cell_start[id + 1] += 1;
+        }
+        for k in 0..ncell {
+            self.cell_start[k + 1] += self.cell_start[k];
+        }
+        self.sorted.clear();
+        self.sorted.resize(n, 0);
+        let mut fill = self.cell_start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        for i in 0..n {
+            let c = coord(&pos[i]);
+            let pi = pos[i];
+            let ri = radius[i] + self.skin;
+            self.row.clear();
+            for dz in -1i64..=1 {
+                let z = c[2] as i64 + dz;
+                if z < 0 || z >= dims[2] as i64 {
+                    continue;
+                }
+                for dy in -1i64..=1 {
+                    let y = c[1] as i64 + dy;
+                    if y < 0 || y >= dims[1] as i64 {
+                        continue;
+                    }
+                    for dx in -1i64..=1 {
+                        let x = c[0] as i64 + dx;
+                        if x < 0 || x >= dims[0] as i64 {
+                            continue;
+                        }
+                        let id = ((z as usize * dims[1]) + y as usize) * dims[0] + x as usize;
+                        let (a, b) = (self.cell_start[id], self.cell_start[id + 1]);
+                        for &j in &self.sorted[a as usize..b as usize] {
+                            if j as usize <= i {
+                                continue;
+                            }
+                            let cut = ri + radius[j as usize];
+                            if (pos[j as usize] - pi).norm_squared() < cut * cut {
+                                self.row.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            self.row.sort_unstable();
+            for &j in &self.row {
+                self.pairs.push([i as u32, j]);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_exactly_the_pairs_within_reach() {
+        // a lattice with random-ish jitter; compare with brute force
+        let mut pos = Vec::new();
+        let mut s = 12345u64;
+        for _ in 0..400 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let a = (s >> 11) as f64 / (1u64 << 53) as f64;
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let b = (s >> 11) as f64 / (1u64 << 53) as f64;
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let c = (s >> 11) as f64 / (1u64 << 53) as f64;
+            pos.push(Vec3::new(a, b, c) * 0.01);
+        }
+        let radius = vec![0.25e-3; pos.len()];
+        let mut nl = NeighborList::new(0.1e-3);
+        nl.build(&pos, &radius);
+        let mut brute = Vec::new();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                if (pos[j] - pos[i]).norm() < 0.6e-3 {
+                    brute.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert_eq!(nl.pairs, brute);
+        assert!(!nl.needs_rebuild(&pos));
+        let mut moved = pos.clone();
+        moved[7].x += 0.051e-3;
+        assert!(nl.needs_rebuild(&moved));
+    }
+}

@@ -1,0 +1,152 @@
+//! Particle storage: spheres in struct-of-arrays form, so that each stage streams only the
+//! fields it needs.
+
+use crate::material::MaterialId;
+use crate::Vec3;
+
+/// All particles of a simulation. Index `i` addresses the same particle in every array;
+/// `id` is the stable identity that survives removal and reordering.
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    pub id: Vec<u64>,
+    pub pos: Vec<Vec3>,
+    pub vel: Vec<Vec3>,
+    pub omega: Vec<Vec3>,
+    /// Total force of the last evaluation (contacts plus body forces).
+    pub force: Vec<Vec3>,
+    /// Total torque of the last evaluation, without the rolling resistance.
+    pub torque: Vec<Vec3>,
+    /// Magnitude of the torque resisting the particle's own spin (N m); applied by the
+    /// integrator so that it can stop a spin but never reverse it.
+    pub spin_resist: Vec<f64>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inv_mass: Vec<f64>,
+    pub inv_inertia: Vec<f64>,
+    pub material: Vec<MaterialId>,
+}
+
+/// A particle to add.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewParticle {
+    pub pos: Vec3,
+    pub vel: Vec3,
+    pub omega: Vec3,
+    pub radius: f64,
+    pub material: MaterialId,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Appends a solid sphere of the given density.
+    pub fn push(&mut self, id: u64, p: &NewParticle, density: f64) {
+        let r = p.radius;
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        let inertia = 0.4 * mass * r * r;
+        self.id.push(id);
+        self.pos.push(p.pos);
+        self.vel.push(p.vel);
+        self.omega.push(p.omega);
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+        self.spin_resist.push(0.0);
+        self.radius.push(r);
+        self.mass.push(mass);
+        self.inv_mass.push(1.0 / mass);
+        self.inv_inertia.push(1.0 / inertia);
+        self.material.push(p.material);
+    }
+
+    /// Removes the particles for which `remove[i]` is true, keeping the order of the rest.
+    /// Returns the map from old to new index (`u32::MAX` for removed ones).
+    pub fn retain_mask(&mut self, remove: &[bool]) -> Vec<u32> {
+        let n = self.len();
+        let mut map = vec![u32::MAX; n];
+        let mut k = 0usize;
+        for i in 0..n {
+            if !remove[i] {
+                map[i] = k as u32;
+                if k != i {
+                    self.id[k] = self.id[i];
+                    self.pos[k] = self.pos[i];
+                    self.vel[k] = self.vel[i];
+                    self.omega[k] = self.omega[i];
+                    self.force[k] = self.force[i];
+                    self.torque[k] = self.torque[i];
+                    self.spin_resist[k] = self.spin_resist[i];
+                    self.radius[k] = self.radius[i];
+                    self.mass[k] = self.mass[i];
+                    self.inv_mass[k] = self.inv_mass[i];
+                    self.inv_inertia[k] = self.inv_inertia[i];
+                    self.material[k] = self.material[i];
+                }
+                k += 1;
+            }
+        }
+        self.id.truncate(k);
+        self.pos.truncate(k);
+        self.vel.truncate(k);
+        self.omega.truncate(k);
+        self.force.truncate(k);
+        self.torque.truncate(k);
+        self.spin_resist.truncate(k);
+        self.radius.truncate(k);
+        self.mass.truncate(k);
+        self.inv_mass.truncate(k);
+        self.inv_inertia.truncate(k);
+        self.material.truncate(k);
+        map
+    }
+
+    /// Translational plus rotational kinetic energy (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            e += 0.5 * self.mass[i] * self.vel[i].norm_squared()
+                + 0.5 / self.inv_inertia[i] * self.omega[i].norm_squared();
+        }
+        e
+    }
+
+    /// Index of the particle with the given stable id.
+    pub fn index_of(&self, id: u64) -> Option<usize> {
+        self.id.iter().position(|&x| x == id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn retain_keeps_order_and_maps_indices() {
+        let mut p = Particles::default();
+        for k in 0..5 {
+            p.push(
+                k,
+                &NewParticle {
+                    pos: Vec3::new(k as f64, 0.0, 0.0),
+                    vel: Vec3::zeros(),
+                    omega: Vec3::zeros(),
+                    radius: 1.0,
+                    material: 0,
+                },
+                1.0,
+            );
+        }
+        let map = p.retain_mask(&[false, true, false, true, false]);
+        assert_eq!(p.id, vec![0, 2, 4]);
+        assert_eq!(map, vec![0, u32::MAX, 1, u32::MAX, 2]);
+        assert_eq!(p.pos[2].x, 4.0);
+        // solid sphere: m = rho 4/3 pi r^3, I = 2/5 m r^2
+        assert!((p.mass[0] - 4.0 / 3.0 * std::f64::consts::PI).abs() < 1e-12);
+        assert!((1.0 / p.inv_inertia[0] - 0.4 * p.mass[0]).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,92 @@
+//! The step as a pipeline of named, timed stages, so that a profile reads like the
+//! algorithm (rapier's `counters/stages_counters.rs` habit).
+
+use std::time::{Duration, Instant};
+
+/// The stages of one step, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Insertion and removal (sinks).
+    Exchange,
+    /// First half kick and drift.
+    IntegrateFirst,
+    WallMotion,
+    NeighborSearch,
+    PairContacts,
+    WallContacts,
+    BodyForces,
+    /// Second half kick and the state check.
+    IntegrateSecond,
+    Observers,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 9] = [
+        Stage::Exchange,
+        Stage::IntegrateFirst,
+        Stage::WallMotion,
+        Stage::NeighborSearch,
+        Stage::PairContacts,
+        Stage::WallContacts,
+        Stage::BodyForces,
+        Stage::IntegrateSecond,
+        Stage::Observers,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Exchange => "exchange",
+            Stage::IntegrateFirst => "integrate (first half)",
+            Stage::WallMotion => "wall motion",
+            Stage::NeighborSearch => "neighbour search",
+            Stage::PairContacts => "pair contacts",
+            Stage::WallContacts => "wall contacts",
+            Stage::BodyForces => "body forces",
+            Stage::IntegrateSecond => "integrate (second half)",
+            Stage::Observers => "observers",
+        }
+    }
+}
+
+/// Wall-clock time spent in each stage.
+#[derive(Debug, Clone, Default)]
+pub struct StageTimers {
+    total: [Duration; 9],
+    steps: u64,
+}
+
+impl StageTimers {
+    pub fn add(&mut self, stage: Stage, since: Instant) -> Instant {
+        let now = Instant::now();
+        self.total[stage as usize] += now - since;
+        now
+    }
+
+    pub(crate) fn count_step(&mut self) {
+        self.steps += 1;
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn get(&self, stage: Stage) -> Duration {
+        self.total[stage as usize]
+    }
+
+    pub fn total(&self) -> Duration {
+        self.total.iter().sum()
+    }
+
+    /// (stage name, total time) in pipeline order.
+    pub fn table(&self) -> Vec<(&'static str, Duration)> {
+        Stage::ALL
+            .iter()
+            .map(|s| (s.name(), self.get(*s)))
+            .collect()
+    }
+
+    pub fn reset(&mut self) {
+        *self = StageTimers::default();
+    }
+}

@@ -1,0 +1,244 @@
+//! The finned trough floor as an exact periodic sawtooth in the x-z plane, extruded
+//! along y. It starts with a tooth valley at x = 0; each tooth is a gentle rise of h over
+//! h/tan(alpha), then a steep drop of h over h/tan(beta). It ends at x = length (the open
+//! end); a remainder shorter than a tooth is flat, as in the peer's mesh.
+//!
+//! Finding what a sphere touches is O(1): only the teeth under [x - r, x + r] are
+//! looked at. Faces are touched where the centre projects inside them; a tooth tip and
+//! the open end's edge (convex vertices) are touched only from their own Voronoi
+//! wedge, so no contact is ever counted twice. Valleys are concave: a sphere there
+//! touches both faces, as it should.
+
+use super::WallHit;
+use crate::error::SimError;
+use crate::Vec3;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sawtooth {
+    height: f64,
+    rise: f64,
+    period: f64,
+    length: f64,
+    teeth: usize,
+    /// Polyline vertices (x, z).
+    vertices: Vec<(f64, f64)>,
+}
+
+impl Sawtooth {
+    /// A floor of teeth of height `h`, faces of slope `tan_alpha` (gentle, rising in +x)
+    /// and `tan_beta` (steep, falling), over `length`.
+    pub fn new(h: f64, tan_alpha: f64, tan_beta: f64, length: f64) -> Result<Self, SimError> {
+        for (v, name) in [
+            (h, "asperity_height"),
+            (tan_alpha, "tan_alpha"),
+            (tan_beta, "tan_beta"),
+            (length, "length"),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(SimError::invalid(format!("trough.{name}"), "must be > 0"));
+            }
+        }
+        let rise = h / tan_alpha;
+        let period = rise + h / tan_beta;
+        // Same rule as the peer's make_trough_stl.py: whole teeth while they fit.
+        let teeth = ((length + 1e-12 * length) / period).floor() as usize;
+        if teeth == 0 {
+            return Err(SimError::invalid(
+                "trough.length",
+                format!("shorter than one tooth ({period:.3e} m)"),
+            ));
+        }
+        let mut vertices = Vec::with_capacity(2 * teeth + 2);
+        for k in 0..teeth {
+            let x0 = k as f64 * period;
+            vertices.push((x0, 0.0));
+            vertices.push((x0 + rise, h));
+        }
+        let end = teeth as f64 * period;
+        vertices.push((end, 0.0));
+        if length - end > 1e-12 * length {
+            vertices.push((length, 0.0));
+        }
+        Ok(Sawtooth {
+            height: h,
+            rise,
+            period,
+            length,
+            teeth,
+            vertices,
+        })
+    }
+
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    pub fn height(&self) -> f64 {
+        self.height
+    }
+
+    pub fn teeth(&self) -> usize {
+        self.teeth
+    }
+
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// Floor height at x (z of the surface), for x within [0, length].
+    pub fn surface_z(&self, x: f64) -> f64 {
+        let k = (x / self.period).floor();
+        if k < 0.0 || k as usize >= self.teeth {
+            return 0.0;
+        }
+        let u = x - k * self.period;
+        if u <= self.rise {
+            self.height * u / self.rise
+        } else {
+            self.height * (self.period - u) / (self.period - self.rise)
+        }
+    }
+
+    fn segments(&self) -> usize {
+        self.vertices.len() - 1
+    }
+
+    /// Whether vertex m is convex (a tooth tip or the open end's edge).
+    fn convex(&self, m: usize) -> bool {
+        (m % 2 == 1 && m < 2 * self.teeth) || (m + 1 == self.vertices.len() && m > 0)
+    }
+
+    pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
+        let nseg = self.segments();
+        let lo = ((p.x - r) / self.period).floor();
+        let hi = ((p.x + r) / self.period).floor();
+        if hi < 0.0 || p.x - r > self.length {
+            return;
+        }
+        let s_lo = (2.0 * lo.max(0.0)) as usize;
+        let s_hi = ((2.0 * hi + 1.0) as usize).min(nseg - 1);
+        if s_lo > s_hi {
+            return;
+        }
+        let (px, pz) = (p.x, p.z);
+        for s in s_lo..=s_hi {
+            let (x0, z0) = self.vertices[s];
+            let (x1, z1) = self.vertices[s + 1];
+            let (dx, dz) = (x1 - x0, z1 - z0);
+            let len2 = dx * dx + dz * dz;
+            let t = ((px - x0) * dx + (pz - z0) * dz) / len2;
+            if t > 0.0 && t < 1.0 {
+                let len = len2.sqrt();
+                let (nx, nz) = (-dz / len, dx / len);
+                let d = (px - x0) * nx + (pz - z0) * nz;
+                if d < r && d > -r {
+                    out.push(WallHit {
+                        feature: 2 * s as u32,
+                        normal: Vec3::new(-nx, 0.0, -nz),
+                        overlap: r - d,
+                    });
+                }
+            }
+            // The vertex at the end of this segment, if convex and in its wedge.
+            let m = s + 1;
+            if self.convex(m) && t >= 1.0 {
+                let next_ok = if m < nseg {
+                    let (ax, az) = self.vertices[m];
+                    let (bx, bz) = self.vertices[m + 1];
+                    (px - ax) * (bx - ax) + (pz - az) * (bz - az) <= 0.0
+                } else {
+                    true
+                };
+                if next_ok {
+                    let (vx, vz) = self.vertices[m];
+                    let (ex, ez) = (vx - px, vz - pz);
+                    let dist2 = ex * ex + ez * ez;
+                    if dist2 < r * r && dist2 > 0.0 {
+                        let dist = dist2.sqrt();
+                        out.push(WallHit {
+                            feature: 2 * m as u32 + 1,
+                            normal: Vec3::new(ex / dist, 0.0, ez / dist),
+                            overlap: r - dist,
+                        });
+                    }
+                }
+            }
+        }
+        out.sort_unstable_by_key(|h| h.feature);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Sawtooth {
+        Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid")
+    }
+
+    #[test]
+    fn paper_teeth() {
+        // h/tan a + h/tan b = 0.85 mm + 0.15 mm = 1 mm: 100 whole teeth over 100 mm.
+        let s = paper();
+        assert!((s.period() - 1e-3).abs() < 1e-15);
+        assert_eq!(s.teeth(), 100);
+        assert!((s.surface_z(0.85e-3) - 0.3e-3).abs() < 1e-15);
+        assert!(s.surface_z(0.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sphere_on_gentle_face() {
+        let s = paper();
+        let r = 0.25e-3;
+        // centre above the middle of tooth 3's gentle face, along its normal
+        let len = (0.85e-3f64.powi(2) + 0.3e-3f64.powi(2)).sqrt();
+        let n = (-0.3e-3 / len, 0.85e-3 / len);
+        let (fx, fz) = (3e-3 + 0.425e-3, 0.15e-3);
+        let p = Vec3::new(fx + n.0 * (r - 1e-6), 0.0, fz + n.1 * (r - 1e-6));
+        let mut out = Vec::new();
+        s.hits(p, r, &mut out);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!(out[0].feature, 12); // segment 6: gentle face of tooth 3
+        assert!((out[0].overlap - 1e-6).abs() < 1e-12);
+        assert!((out[0].normal.x + n.0).abs() < 1e-12 && (out[0].normal.z + n.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tip_is_touched_once_from_above() {
+        let s = paper();
+        let r = 0.25e-3;
+        let p = Vec3::new(0.85e-3, 0.0, 0.3e-3 + r - 1e-6);
+        let mut out = Vec::new();
+        s.hits(p, r, &mut out);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!(out[0].feature, 3); // vertex 1
+        assert!((out[0].normal - Vec3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn valley_touches_both_faces() {
+        // a big sphere sitting in the valley at x = 1 mm touches the steep face of tooth
+        // 0 and the gentle face of tooth 1
+        let s = paper();
+        let r = 0.25e-3;
+        let p = Vec3::new(1e-3, 0.0, 0.2e-3);
+        let mut out = Vec::new();
+        s.hits(p, r, &mut out);
+        let f: Vec<u32> = out.iter().map(|h| h.feature).collect();
+        assert_eq!(f, vec![2, 4], "{out:?}");
+    }
+
+    #[test]
+    fn open_end_edge_and_beyond() {
+        let s = paper();
+        let r = 0.25e-3;
+        let mut out = Vec::new();
+        // just past the end, slightly below the edge height: touches the edge vertex
+        s.hits(Vec3::new(0.1 + 0.2e-3, 0.0, 0.05e-3), r, &mut out);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!(out[0].feature, 2 * 200 + 1);
+        out.clear();
+        s.hits(Vec3::new(0.1 + 0.3e-3, 0.0, 0.0), r, &mut out);
+        assert!(out.is_empty());
+    }
+}
