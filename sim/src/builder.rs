@@ -27,6 +27,7 @@ pub struct SimulationBuilder {
     model: ModelSpec,
     skin: Option<f64>,
     threads: usize,
+    batch: usize,
     limits: Limits,
 }
 
@@ -56,6 +57,7 @@ impl SimulationBuilder {
             model: ModelSpec::default(),
             skin: None,
             threads: 1,
+            batch: 0,
             limits: Limits::default(),
         }
     }
@@ -128,6 +130,12 @@ impl SimulationBuilder {
 
     pub fn threads(&mut self, n: usize) -> &mut Self {
         self.threads = n;
+        self
+    }
+
+    /// Contacts per parallel batch (0: the default). Results do not depend on it.
+    pub fn batch_size(&mut self, n: usize) -> &mut Self {
+        self.batch = n;
         self
     }
 
@@ -213,7 +221,7 @@ impl SimulationBuilder {
             time: 0.0,
             step: 0,
         };
-        Simulation::new(
+        let mut sim = Simulation::new(
             world,
             model,
             skin,
@@ -221,6 +229,8 @@ impl SimulationBuilder {
             self.limits,
             step,
             self.threads,
-        )
+        )?;
+        sim.set_batch(self.batch);
+        Ok(sim)
     }
 }

@@ -10,8 +10,9 @@ use crate::world::World;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Contacts per parallel batch; fixed, so the batching never depends on thread count.
-const BATCH: usize = 512;
+/// Default contacts per parallel batch. The batch size never depends on the thread
+/// count, and each contact is computed alone, so neither changes a single bit.
+pub const DEFAULT_BATCH: usize = 512;
 
 /// Scratch reused from step to step.
 #[derive(Debug, Default)]
@@ -22,18 +23,22 @@ pub struct Scratch {
     pub wall_next: WallHistory,
     /// Largest overlap / radius seen in the last evaluation, and which particle.
     pub worst_overlap: (f64, u64),
+    /// Contacts per parallel batch (0 means [`DEFAULT_BATCH`]).
+    pub batch: usize,
 }
 
 fn run_model(
     model: &ContactModel,
     ctx: &PartContext<'_>,
     contacts: &mut [Contact],
+    batch: usize,
     pool: &rayon::ThreadPool,
 ) {
-    if contacts.len() > BATCH && pool.current_num_threads() > 1 {
+    let batch = if batch == 0 { DEFAULT_BATCH } else { batch };
+    if contacts.len() > batch && pool.current_num_threads() > 1 {
         pool.install(|| {
             contacts
-                .par_chunks_mut(BATCH)
+                .par_chunks_mut(batch)
                 .for_each(|c| model.apply(ctx, c))
         });
     } else {
@@ -109,7 +114,7 @@ pub fn pair_contacts(
         dt: world.dt,
         pairs: table.params(),
     };
-    run_model(model, &ctx, &mut s.contacts, pool);
+    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
     let p = &mut world.particles;
     for (c, &k) in s.contacts.iter().zip(&s.slots) {
         let k = k as usize;
@@ -190,7 +195,7 @@ pub fn wall_contacts(
         dt: world.dt,
         pairs: table.params(),
     };
-    run_model(model, &ctx, &mut s.contacts, pool);
+    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
     let p = &mut world.particles;
     for c in &s.contacts {
         s.wall_next.data.extend_from_slice(&c.history[..stride]);

@@ -35,7 +35,7 @@ impl InsertionSpec {
             return Err(SimError::invalid(format!("{f}.radius"), "must be > 0"));
         }
         let inner = self.region_hi - self.region_lo - Vec3::repeat(2.0 * self.radius);
-        if inner.iter().any(|&c| !(c >= 0.0)) {
+        if inner.iter().any(|&c| c.is_nan() || c < 0.0) {
             return Err(SimError::invalid(
                 format!("{f}.region"),
                 "is smaller than one particle in some direction",

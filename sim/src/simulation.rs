@@ -81,6 +81,10 @@ impl Simulation {
         })
     }
 
+    pub(crate) fn set_batch(&mut self, batch: usize) {
+        self.scratch.batch = batch;
+    }
+
     pub fn world(&self) -> &World {
         &self.world
     }

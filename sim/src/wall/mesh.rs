@@ -50,7 +50,7 @@ impl Mesh {
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);
         for (k, t) in tris.iter().enumerate() {
             let n = (t[1] - t[0]).cross(&(t[2] - t[0]));
-            if !(n.norm() > 0.0) || t.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
+            if n.norm() <= 0.0 || t.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
                 return Err(SimError::invalid(
                     format!("mesh.triangle[{k}]"),
                     "is degenerate or not finite",
@@ -187,11 +187,13 @@ impl Mesh {
     }
 }
 
+/// A vertex position, bit for bit.
+type PointKey = (u64, u64, u64);
+
 /// Marks sharp edges (boundary or folded) and the vertices on them.
 fn sharpness(tris: &[[Vec3; 3]]) -> (Vec<[bool; 3]>, Vec<[bool; 3]>) {
     let key = |v: &Vec3| (v.x.to_bits(), v.y.to_bits(), v.z.to_bits());
-    let mut edges: HashMap<((u64, u64, u64), (u64, u64, u64)), Vec<(usize, usize)>> =
-        HashMap::new();
+    let mut edges: HashMap<(PointKey, PointKey), Vec<(usize, usize)>> = HashMap::new();
     for (k, t) in tris.iter().enumerate() {
         for e in 0..3 {
             let (a, b) = (key(&t[e]), key(&t[(e + 1) % 3]));
@@ -212,7 +214,7 @@ fn sharpness(tris: &[[Vec3; 3]]) -> (Vec<[bool; 3]>, Vec<[bool; 3]>) {
             }
         }
     }
-    let mut sharp_points: HashMap<(u64, u64, u64), bool> = HashMap::new();
+    let mut sharp_points: HashMap<PointKey, bool> = HashMap::new();
     for (k, t) in tris.iter().enumerate() {
         for e in 0..3 {
             if sharp_edge[k][e] {

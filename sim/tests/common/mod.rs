@@ -1,0 +1,89 @@
+//! Shared set-ups for the physics tests.
+#![allow(dead_code)]
+
+use sim::contact::ModelSpec;
+use sim::material::{Material, MaterialId, PairCoefficients};
+use sim::particles::NewParticle;
+use sim::timestep::TimeStep;
+use sim::wall::{Plane, Shape, Wall};
+use sim::{Simulation, SimulationBuilder, Vec3};
+
+pub const R: f64 = 1e-3;
+
+pub fn glass() -> Material {
+    Material::from_shear_modulus(2500.0, 5e7, 0.25)
+}
+
+pub fn resin() -> Material {
+    Material::from_shear_modulus(1070.0, 8.63e8, 0.39)
+}
+
+pub fn coeffs(e: f64, mu_s: f64, mu_r: f64) -> PairCoefficients {
+    PairCoefficients {
+        restitution: e,
+        friction: mu_s,
+        rolling_friction: mu_r,
+    }
+}
+
+/// A builder with glass particles (material 0) and a resin floor (material 1) at z = 0.
+pub fn floor_world(
+    pp: PairCoefficients,
+    pw: PairCoefficients,
+    gravity: Vec3,
+) -> (SimulationBuilder, MaterialId, MaterialId) {
+    let mut b = SimulationBuilder::new();
+    let g = b.material(glass());
+    let w = b.material(resin());
+    b.pair(g, g, pp).pair(g, w, pw).pair(w, w, pw);
+    b.gravity(gravity);
+    b.wall(Wall {
+        name: "floor".into(),
+        shape: Shape::Plane(Plane::new(Vec3::zeros(), Vec3::z())),
+        material: w,
+        body: 0,
+    });
+    (b, g, w)
+}
+
+pub fn sphere(pos: Vec3, vel: Vec3, omega: Vec3, material: MaterialId) -> NewParticle {
+    NewParticle {
+        pos,
+        vel,
+        omega,
+        radius: R,
+        material,
+    }
+}
+
+/// Static Hertz overlap of a sphere of radius R under its weight m g on a wall.
+pub fn static_overlap(sim: &Simulation, g: f64) -> f64 {
+    let w = sim.world();
+    let p = &w.particles;
+    let e_star = w.materials.params()[w.materials.pair_index(0, 1) as usize].e_star;
+    let f = p.mass[0] * g;
+    (3.0 * f / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0)
+}
+
+pub fn frictionless() -> ModelSpec {
+    ModelSpec {
+        normal: "hertz".into(),
+        tangential: None,
+        rolling: None,
+        cohesion: None,
+    }
+}
+
+pub fn fixed(dt_fraction: f64) -> TimeStep {
+    TimeStep::RayleighFraction(dt_fraction)
+}
+
+/// Least-squares slope of y over x.
+pub fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}

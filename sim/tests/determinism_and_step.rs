@@ -1,0 +1,113 @@
+//! Tests 9 and 10 of the engine issue: bitwise determinism (same set-up and seed, any
+//! thread count), and a time step above the Rayleigh time refused with a clear message.
+
+mod common;
+use common::*;
+use sim::insertion::InsertionSpec;
+use sim::motion::Harmonic;
+use sim::timestep::TimeStep;
+use sim::wall::Trough;
+use sim::world::Sink;
+use sim::{SimError, Simulation, SimulationBuilder, Vec3};
+
+/// A small finned trough case: 120 beads poured, then vibrated, beads leaving the open end.
+fn trough_case(threads: usize, seed: u64) -> Simulation {
+    let mut b = SimulationBuilder::new();
+    let g = b.material(glass());
+    let w = b.material(resin());
+    b.pair(g, g, coeffs(0.9, 0.8, 0.03))
+        .pair(g, w, coeffs(0.3, 0.8, 0.03))
+        .pair(w, w, coeffs(0.3, 0.8, 0.03));
+    let th = 10f64.to_radians();
+    b.gravity(Vec3::new(-9.81 * th.sin(), 0.0, -9.81 * th.cos()));
+    let body = b.body(
+        "trough",
+        Box::new(Harmonic::sine(0.045, Vec3::x(), 0.3e-3, 50.0).expect("valid")),
+    );
+    let trough = Trough {
+        length: 0.01,
+        width: 0.004,
+        asperity_height: 0.3e-3,
+        tan_alpha: 6.0 / 17.0,
+        tan_beta: 2.0,
+        cover_height: 4e-3,
+    };
+    b.walls(trough.walls(w, body).expect("valid"));
+    b.sink(Sink {
+        name: "discharge".into(),
+        body,
+        axis: Vec3::x(),
+        beyond: trough.length,
+    });
+    b.insertion(InsertionSpec {
+        region_lo: Vec3::new(0.004, 0.0, 0.5e-3),
+        region_hi: Vec3::new(0.008, 0.004, 3.5e-3),
+        count: 120,
+        rate: 12000.0,
+        start: 0.0,
+        interval: 0.001,
+        radius: 0.25e-3,
+        material: g,
+        velocity: Vec3::new(0.0, 0.0, -0.05),
+        seed,
+        attempts: 1000,
+    });
+    b.time_step(TimeStep::Fixed(1.51e-6));
+    b.threads(threads).batch_size(16);
+    b.build().expect("valid")
+}
+
+fn state_bits(sim: &Simulation) -> Vec<u64> {
+    let p = &sim.world().particles;
+    let mut bits: Vec<u64> = p.id.clone();
+    for i in 0..p.len() {
+        for v in [p.pos[i], p.vel[i], p.omega[i], p.force[i]] {
+            bits.extend(v.iter().map(|c| c.to_bits()));
+        }
+    }
+    bits
+}
+
+#[test]
+fn bitwise_identical_across_runs_and_thread_counts() {
+    let steps = 40_000; // 0.06 s: pouring and settling, then 15 ms of vibration
+    let mut a = trough_case(1, 5);
+    a.run_steps(29_000).expect("stable");
+    assert!(a.world().particles.len() > 50, "beads were poured");
+    assert!(
+        a.contact_counts().0 > 16,
+        "enough contacts to split into batches (settled, before the drive starts)"
+    );
+    a.run_steps(steps - 29_000).expect("stable");
+    let mut b = trough_case(1, 5);
+    b.run_steps(steps).expect("stable");
+    let mut c = trough_case(2, 5);
+    assert_eq!(c.threads(), 2);
+    c.run_steps(steps).expect("stable");
+    assert_eq!(state_bits(&a), state_bits(&b), "same thread count differs");
+    assert_eq!(state_bits(&a), state_bits(&c), "1 and 2 threads differ");
+    // a different seed gives a different run (the comparison above can fail)
+    let mut d = trough_case(1, 6);
+    d.run_steps(steps).expect("stable");
+    assert_ne!(state_bits(&a), state_bits(&d));
+}
+
+#[test]
+fn time_step_above_rayleigh_is_refused_clearly() {
+    let (mut b, g, _) = floor_world(coeffs(0.5, 0.5, 0.0), coeffs(0.5, 0.5, 0.0), Vec3::zeros());
+    b.particle(sphere(
+        Vec3::new(0.0, 0.0, 2.0 * R),
+        Vec3::zeros(),
+        Vec3::zeros(),
+        g,
+    ));
+    b.time_step(TimeStep::Fixed(1e-3));
+    let err = b.build().expect_err("dt far above the Rayleigh time");
+    assert!(matches!(err, SimError::TimeStepTooLarge { .. }));
+    let msg = err.to_string();
+    assert!(
+        msg.contains("Rayleigh time") && msg.contains("at most 100 %"),
+        "{msg}"
+    );
+    assert!(msg.contains("1.000e-3 s"), "names the step: {msg}");
+}
