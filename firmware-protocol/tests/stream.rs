@@ -1,6 +1,6 @@
 //! Decoder behaviour on realistic and hostile byte streams: partial frames,
 //! back-to-back frames, garbage, corruption and resynchronisation.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::large_enum_variant)]
 
 use firmware_protocol::{
     encode, Command, DecodeError, Decoder, EncodeError, FeedResult, Frame, Message, SampleBlock,
