@@ -37,7 +37,7 @@ pub(crate) fn crc16(bytes: &[u8]) -> u16 {
 
 /// One frame as seen by the application: the header fields that matter to it
 /// plus the decoded message.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Frame {
     /// Protocol version byte of the header. Always [`PROTOCOL_VERSION`] on
     /// frames the decoder returns, except for the version-frozen handshake
