@@ -1,5 +1,7 @@
 //! Command-line interface: one file per subcommand, each a `clap::Args` struct with `run()`.
 
+pub mod sim;
+
 use clap::{Parser, Subcommand};
 
 /// vibrotwin: controller and digital twin of a finned vibratory conveyor.
@@ -11,11 +13,15 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    Sim(sim::SimCmd),
+}
 
 impl Cli {
     /// Runs the chosen subcommand.
     pub fn run(self) -> anyhow::Result<()> {
-        match self.command {}
+        match self.command {
+            Command::Sim(c) => c.run(),
+        }
     }
 }

@@ -1,0 +1,86 @@
+//! `vibrotwin sim`: runs a trough simulation from a config and writes its time series and
+//! summary.
+
+use crate::config;
+use crate::runner::{self, RunOptions};
+use crate::scenario;
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Run a DEM simulation of the vibrating trough.
+#[derive(Debug, clap::Args)]
+pub struct SimCmd {
+    /// Config file (TOML); without one, the embedded mini case runs.
+    pub config: Option<PathBuf>,
+    /// Output folder: config.toml, timeseries.csv, summary.json.
+    #[arg(long, default_value = "out/sim")]
+    pub out: PathBuf,
+    /// Override a config value, e.g. --set drive.amplitude_mm=0.25 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Shorthand for --set time.vibration_s=SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub vibration_s: Option<f64>,
+    /// Shorthand for --set run.threads=N.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bar (e.g. in CI logs).
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl SimCmd {
+    pub fn run(self) -> Result<()> {
+        let mut overrides = self.set.clone();
+        if let Some(v) = self.vibration_s {
+            overrides.push(format!("time.vibration_s={v}"));
+        }
+        if let Some(n) = self.threads {
+            overrides.push(format!("run.threads={n}"));
+        }
+        let cfg = match &self.config {
+            Some(p) => config::load(p, &overrides)?,
+            None => config::from_str(config::EMBEDDED_MINI, "embedded mini.toml", &overrides)?,
+        };
+        let sc = scenario::build(&cfg)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+        let opts = RunOptions {
+            out: self.out.clone(),
+            progress: !self.quiet,
+            stop,
+        };
+        eprintln!(
+            "{}: {} beads, dt {:.3e} s ({:.0} % of Rayleigh), {} threads, {:.2} s to simulate",
+            cfg.run.name,
+            sc.n_total,
+            sc.sim.time_step().dt,
+            100.0 * sc.sim.time_step().fraction,
+            sc.sim.threads(),
+            sc.end_time
+        );
+        let outcome = runner::run(&cfg, sc, &opts)?;
+        let s = &outcome.summary;
+        if s.interrupted {
+            eprintln!("interrupted: what was simulated so far is kept");
+        }
+        println!(
+            "discharged {} of {} | R_c,s {} | v_cs {} | phi_a {:.2} | {} steps in {:.1} s ({:.1} us/step, real-time factor {:.4})",
+            s.discharged_final,
+            s.n_total,
+            s.rc_per_s.map_or("n/a".into(), |r| format!("{r:.4} 1/s")),
+            s.vcs_mm_per_s.map_or("n/a".into(), |v| format!("{v:.2} mm/s")),
+            s.phi_a,
+            s.steps,
+            s.wall_s,
+            s.us_per_step,
+            s.real_time_factor
+        );
+        println!("wrote {}", self.out.display());
+        Ok(())
+    }
+}

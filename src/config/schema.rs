@@ -1,0 +1,230 @@
+//! The config's shape. Lengths in mm, times in s, angles in degrees, as the names say;
+//! the scenario converts to SI at the edge.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    #[serde(default)]
+    pub run: RunSection,
+    pub time: TimeSection,
+    pub particles: MaterialSection,
+    pub wall_material: WallMaterialSection,
+    pub contact: ContactSection,
+    pub trough: TroughSection,
+    pub fill: FillSection,
+    pub drive: DriveSection,
+    pub silo: SiloSection,
+    #[serde(default)]
+    pub measures: MeasuresSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    #[serde(default = "default_name")]
+    pub name: String,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Worker threads (results are identical for any count).
+    #[serde(default = "default_threads")]
+    pub threads: usize,
+}
+
+fn default_name() -> String {
+    "run".into()
+}
+fn default_seed() -> u64 {
+    32452843
+}
+fn default_threads() -> usize {
+    1
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection {
+            name: default_name(),
+            seed: default_seed(),
+            threads: default_threads(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// Fixed time step; or give `rayleigh_fraction`.
+    pub dt_s: Option<f64>,
+    pub rayleigh_fraction: Option<f64>,
+    /// Fill and settling before the drive starts.
+    pub generation_s: f64,
+    pub vibration_s: f64,
+    pub record_every_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    pub diameter_mm: f64,
+    pub density_kg_m3: f64,
+    pub shear_modulus_pa: f64,
+    pub poisson_ratio: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallMaterialSection {
+    pub density_kg_m3: f64,
+    pub shear_modulus_pa: f64,
+    pub poisson_ratio: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    #[serde(default = "default_normal")]
+    pub normal: String,
+    /// "none" leaves the category out.
+    #[serde(default = "default_tangential")]
+    pub tangential: String,
+    #[serde(default = "default_rolling")]
+    pub rolling: String,
+    #[serde(default)]
+    pub cohesion: Option<CohesionSection>,
+    pub restitution_pp: f64,
+    pub restitution_pw: f64,
+    pub friction_pp: f64,
+    pub friction_pw: f64,
+    pub rolling_friction_pp: f64,
+    pub rolling_friction_pw: f64,
+}
+
+fn default_normal() -> String {
+    "hertz".into()
+}
+fn default_tangential() -> String {
+    "mindlin_no_slip".into()
+}
+fn default_rolling() -> String {
+    "type_a".into()
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CohesionSection {
+    pub model: String,
+    #[serde(flatten)]
+    pub params: std::collections::BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TroughSection {
+    pub length_mm: f64,
+    pub width_mm: f64,
+    pub inclination_deg: f64,
+    /// h, or give `y_h` = h / d_p (eq. 11).
+    pub asperity_height_mm: Option<f64>,
+    pub y_h: Option<f64>,
+    /// tan(alpha), or give `y_a`.
+    pub tan_alpha: Option<f64>,
+    pub y_a: Option<f64>,
+    /// tan(beta), or give `y_b`.
+    pub tan_beta: Option<f64>,
+    pub y_b: Option<f64>,
+    pub cover_height_mm: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FillSection {
+    pub count: usize,
+    pub region_x_mm: [f64; 2],
+    /// Defaults to the trough's width.
+    pub region_y_mm: Option<[f64; 2]>,
+    pub region_z_mm: [f64; 2],
+    pub rate_per_s: f64,
+    #[serde(default = "default_batch")]
+    pub batch_interval_s: f64,
+    #[serde(default = "default_fill_velocity")]
+    pub initial_velocity_mm_s: [f64; 3],
+    /// Bulk volume V_tot of the fill (eq. 8).
+    pub bulk_volume_mm3: f64,
+}
+
+fn default_batch() -> f64 {
+    0.01
+}
+fn default_fill_velocity() -> [f64; 3] {
+    [0.0, 0.0, -50.0]
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSection {
+    pub amplitude_mm: f64,
+    pub frequency_hz: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiloSection {
+    pub diameter_mm: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasuresSection {
+    /// Vibration times at which the coordination distribution is taken.
+    #[serde(default)]
+    pub coordination_times_s: Vec<f64>,
+    #[serde(default = "default_critical")]
+    pub critical_distance_dp: f64,
+    /// The selected particle set (SP) of eq. 12: beads whose x lies in this range when
+    /// the drive starts. Defaults to all beads.
+    #[serde(default)]
+    pub set_x_mm: Option<[f64; 2]>,
+}
+
+fn default_critical() -> f64 {
+    1.73
+}
+
+impl Default for MeasuresSection {
+    fn default() -> Self {
+        MeasuresSection {
+            coordination_times_s: Vec::new(),
+            critical_distance_dp: default_critical(),
+            set_x_mm: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Seconds between VTK snapshots; none if absent.
+    #[serde(default)]
+    pub vtk_every_s: Option<f64>,
+}
+
+impl TroughSection {
+    /// h in mm, from `asperity_height_mm` or `y_h` d_p.
+    pub fn h_mm(&self, d_p_mm: f64) -> f64 {
+        self.asperity_height_mm
+            .or(self.y_h.map(|y| y * d_p_mm))
+            .unwrap_or(f64::NAN)
+    }
+    pub fn tan_a(&self) -> f64 {
+        self.tan_alpha.or(self.y_a).unwrap_or(f64::NAN)
+    }
+    pub fn tan_b(&self) -> f64 {
+        self.tan_beta.or(self.y_b).unwrap_or(f64::NAN)
+    }
+}

@@ -1,0 +1,83 @@
+//! Config parsing and validation: the shipped configs load, and each kind of mistake is
+//! reported with the field's name.
+
+use super::*;
+
+const PAPER: &str = include_str!("../../configs/paper.toml");
+
+fn err(text: &str, overrides: &[&str]) -> String {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    format!(
+        "{:#}",
+        from_str(text, "test", &o).expect_err("must be refused")
+    )
+}
+
+#[test]
+fn shipped_configs_load() {
+    let p = from_str(PAPER, "paper", &[]).expect("paper.toml is valid");
+    assert_eq!(p.fill.count, 1500);
+    assert_eq!(p.contact.restitution_pw, 0.3);
+    let m = from_str(EMBEDDED_MINI, "mini", &[]).expect("mini.toml is valid");
+    assert_eq!(m.fill.count, 300);
+}
+
+#[test]
+fn overrides_are_applied_and_validated() {
+    let c = from_str(PAPER, "paper", &["drive.amplitude_mm=0.25".into()]).expect("valid");
+    assert_eq!(c.drive.amplitude_mm, 0.25);
+    let e = err(PAPER, &["drive.amplitude_mm=-1"]);
+    assert!(e.contains("drive.amplitude_mm"), "{e}");
+    let e = err(PAPER, &["drive.amplitude_m=0.3"]);
+    assert!(e.contains("amplitude_m"), "unknown key named: {e}");
+    let e = err(PAPER, &["drive.amplitude_mm"]);
+    assert!(e.contains("KEY=VALUE"), "{e}");
+}
+
+#[test]
+fn unknown_keys_and_wrong_units_are_named() {
+    let e = err(
+        &PAPER.replace("amplitude_mm = 0.3", "amplitude_um = 300"),
+        &[],
+    );
+    assert!(e.contains("amplitude_um"), "{e}");
+    let e = err(
+        &PAPER.replace("frequency_hz = 50.0", "frequency_hz = \"50 Hz\""),
+        &[],
+    );
+    assert!(
+        e.contains("frequency_hz") || e.contains("invalid type"),
+        "{e}"
+    );
+}
+
+#[test]
+fn impossible_geometry_is_refused_by_field() {
+    // fill region outside the trough
+    let e = err(PAPER, &["fill.region_x_mm=[90.0, 110.0]"]);
+    assert!(e.contains("fill.region_x_mm"), "{e}");
+    // beads too large for the teeth (phi_a < 0.5)
+    let e = err(PAPER, &["particles.diameter_mm=3.0"]);
+    assert!(e.contains("tooth spacing"), "{e}");
+    // beads wider than the trough
+    let e = err(PAPER, &["trough.width_mm=0.4"]);
+    assert!(
+        e.contains("trough.width_mm") || e.contains("region_y"),
+        "{e}"
+    );
+    // steep face not steeper than the gentle one
+    let e = err(PAPER, &["trough.tan_beta=0.2"]);
+    assert!(e.contains("trough.tan_beta"), "{e}");
+    // both forms of one quantity
+    let e = err(PAPER, &["trough.y_h=0.6"]);
+    assert!(e.contains("not both"), "{e}");
+}
+
+#[test]
+fn dimensionless_geometry_is_accepted() {
+    let text = PAPER
+        .replace("asperity_height_mm = 0.3   # Y_h = 0.6", "y_h = 0.6")
+        .replace("tan_alpha = 0.35294117647  # 6/17", "y_a = 0.35294117647");
+    let c = from_str(&text, "dimensionless", &[]).expect("valid");
+    assert!((c.trough.h_mm(0.5) - 0.3).abs() < 1e-12);
+}

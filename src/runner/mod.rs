@@ -1,0 +1,96 @@
+//! Runs a scenario to its end: steps the engine, records the measures every
+//! `record_every_s` into `timeseries.csv` (flushed as it goes, so an interrupted run keeps
+//! what it wrote), takes the coordination distributions at the chosen times, and writes
+//! `summary.json`. Ctrl-C stops at the next step and keeps everything written.
+
+mod record;
+mod summary;
+
+pub use record::Row;
+pub use summary::Summary;
+
+use crate::config::SimConfig;
+use crate::scenario::Scenario;
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub progress: bool,
+    /// Set from outside (Ctrl-C) to stop cleanly.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct Outcome {
+    pub summary: Summary,
+    pub rows: Vec<Row>,
+}
+
+/// Runs the scenario and writes its outputs under `opts.out`.
+pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let effective = toml::to_string(cfg).context("serialising the effective config")?;
+    std::fs::write(opts.out.join("config.toml"), effective)
+        .with_context(|| format!("cannot write {}", opts.out.join("config.toml").display()))?;
+    let mut rec = record::Recorder::create(&opts.out.join("timeseries.csv"), cfg, &sc)?;
+
+    let step_info = sc.sim.time_step();
+    if step_info.warn {
+        tracing::warn!(
+            "the time step is {:.0} % of the Rayleigh time; 30 % or less is advised",
+            100.0 * step_info.fraction
+        );
+    }
+    let total = sc.end_time;
+    let bar = if opts.progress {
+        let b = ProgressBar::new((total * 1e3).round() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{bar:30} {msg} eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let every = cfg.time.record_every_s;
+    let mut next_record = 0.0;
+    let started = Instant::now();
+    let mut interrupted = false;
+    rec.sample(&sc)?;
+    while sc.sim.world().time + 0.5 * sc.sim.world().dt < total {
+        if opts.stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        sc.sim.step().context("simulation step")?;
+        let t = sc.sim.world().time;
+        if t + 0.5 * sc.sim.world().dt >= next_record + every {
+            next_record += every;
+            rec.sample(&sc)?;
+            let wall = started.elapsed().as_secs_f64();
+            bar.set_position((t * 1e3) as u64);
+            bar.set_message(format!(
+                "t = {t:.3} / {total:.3} s  real-time factor {:.4}  out {}",
+                t / wall.max(1e-9),
+                sc.sim.world().removed_by(sc.discharge_sink)
+            ));
+        }
+    }
+    bar.finish_and_clear();
+    let wall_s = started.elapsed().as_secs_f64();
+    let rows = rec.finish()?;
+    let summary = summary::summarise(cfg, &sc, &rows, wall_s, interrupted);
+    let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
+    std::fs::write(opts.out.join("summary.json"), json)
+        .with_context(|| format!("cannot write {}", opts.out.join("summary.json").display()))?;
+    Ok(Outcome { summary, rows })
+}

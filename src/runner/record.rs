@@ -1,0 +1,114 @@
+//! The time series of a run: one row per record interval, written to CSV as it is taken.
+
+use crate::config::SimConfig;
+use crate::scenario::Scenario;
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::collections::HashSet;
+use std::path::Path;
+
+/// One sample of the measures. Times are from the start of the drive (negative while
+/// filling); lengths in mm, as the column names say.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Row {
+    pub t_s: f64,
+    pub discharged: usize,
+    pub in_trough: usize,
+    pub heap_height_mm: f64,
+    pub trough_x_mm: f64,
+    pub trough_vx_mm_s: f64,
+    pub mean_vx_mm_s: f64,
+    /// The selected set (SP): its mean x-velocity and the contact force on it along x.
+    pub set_count: usize,
+    pub set_mean_vx_mm_s: f64,
+    pub set_fx_n: f64,
+    pub contacts_pp: usize,
+    pub contacts_pw: usize,
+}
+
+pub struct Recorder {
+    writer: csv::Writer<std::fs::File>,
+    rows: Vec<Row>,
+    set: Option<HashSet<u64>>,
+    set_range: Option<[f64; 2]>,
+    heap_per_bead_mm: f64,
+    unflushed: usize,
+}
+
+impl Recorder {
+    pub fn create(path: &Path, cfg: &SimConfig, sc: &Scenario) -> Result<Self> {
+        let writer = csv::Writer::from_path(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let area = std::f64::consts::PI * cfg.silo.diameter_mm.powi(2) / 4.0;
+        Ok(Recorder {
+            writer,
+            rows: Vec::new(),
+            set: None,
+            set_range: cfg.measures.set_x_mm,
+            heap_per_bead_mm: cfg.fill.bulk_volume_mm3 / sc.n_total as f64 / area,
+            unflushed: 0,
+        })
+    }
+
+    pub fn sample(&mut self, sc: &Scenario) -> Result<()> {
+        let w = sc.sim.world();
+        let p = &w.particles;
+        let t_s = w.time - sc.vibration_start;
+        let body = &w.bodies[w.sinks[sc.discharge_sink].body];
+        if self.set.is_none() && t_s >= -1e-12 {
+            let range = self.set_range.map(|r| [r[0] * 1e-3, r[1] * 1e-3]);
+            self.set = Some(
+                (0..p.len())
+                    .filter(|&i| range.is_none_or(|r| p.pos[i].x >= r[0] && p.pos[i].x <= r[1]))
+                    .map(|i| p.id[i])
+                    .collect(),
+            );
+        }
+        let (mut vx, mut set_vx, mut set_fx, mut set_n) = (0.0, 0.0, 0.0, 0usize);
+        for i in 0..p.len() {
+            vx += p.vel[i].x;
+            if self.set.as_ref().is_some_and(|s| s.contains(&p.id[i])) {
+                set_n += 1;
+                set_vx += p.vel[i].x;
+                // eq. 12: F_x is what the trough and other beads exert, without gravity
+                set_fx += p.force[i].x - p.mass[i] * sc.gravity.x;
+            }
+        }
+        let n = p.len().max(1) as f64;
+        let discharged = w.removed_by(sc.discharge_sink);
+        let (pp, pw) = sc.sim.contact_counts();
+        let row = Row {
+            t_s,
+            discharged,
+            in_trough: p.len(),
+            heap_height_mm: discharged as f64 * self.heap_per_bead_mm,
+            trough_x_mm: body.disp.x * 1e3,
+            trough_vx_mm_s: body.vel.x * 1e3,
+            mean_vx_mm_s: vx / n * 1e3,
+            set_count: set_n,
+            set_mean_vx_mm_s: if set_n > 0 {
+                set_vx / set_n as f64 * 1e3
+            } else {
+                0.0
+            },
+            set_fx_n: set_fx,
+            contacts_pp: pp,
+            contacts_pw: pw,
+        };
+        self.writer
+            .serialize(row)
+            .context("writing timeseries.csv")?;
+        self.unflushed += 1;
+        if self.unflushed >= 100 {
+            self.writer.flush().context("flushing timeseries.csv")?;
+            self.unflushed = 0;
+        }
+        self.rows.push(row);
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> Result<Vec<Row>> {
+        self.writer.flush().context("flushing timeseries.csv")?;
+        Ok(self.rows)
+    }
+}

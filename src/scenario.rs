@@ -1,0 +1,152 @@
+//! The seed paper's vibrating-trough case as an engine set-up: a validated config turned
+//! into SI units and a [`sim::Simulation`] (materials, the finned trough on a vibrating
+//! body, the inclined gravity, the fill, the discharge sink at the open end).
+
+use crate::config::SimConfig;
+use anyhow::{Context, Result};
+use sim::contact::{ModelSpec, PartParams};
+use sim::insertion::InsertionSpec;
+use sim::material::{Material, PairCoefficients};
+use sim::motion::{Harmonic, HarmonicTerm};
+use sim::timestep::TimeStep;
+use sim::wall::Trough;
+use sim::world::Sink;
+use sim::{Simulation, SimulationBuilder, Vec3};
+
+const MM: f64 = 1e-3;
+/// Standard gravity (m/s^2), as the peer inputs use.
+pub const G: f64 = 9.81;
+
+/// A built case and what the runner needs to know about it.
+#[derive(Debug)]
+pub struct Scenario {
+    pub sim: Simulation,
+    pub trough: Trough,
+    /// World time at which the drive starts (end of the fill).
+    pub vibration_start: f64,
+    pub end_time: f64,
+    pub n_total: usize,
+    pub bead_diameter: f64,
+    /// Index of the discharge sink.
+    pub discharge_sink: usize,
+    pub gravity: Vec3,
+}
+
+/// The gravity of a trough inclined `deg` degrees uphill along +x.
+pub fn inclined_gravity(deg: f64) -> Vec3 {
+    let th = deg.to_radians();
+    Vec3::new(-G * th.sin(), 0.0, -G * th.cos())
+}
+
+fn optional(name: &str) -> Option<String> {
+    (name != "none").then(|| name.to_string())
+}
+
+/// Builds the simulation of a validated config.
+pub fn build(c: &SimConfig) -> Result<Scenario> {
+    let d = c.particles.diameter_mm * MM;
+    let mut b = SimulationBuilder::new();
+    let glass = b.material(Material::from_shear_modulus(
+        c.particles.density_kg_m3,
+        c.particles.shear_modulus_pa,
+        c.particles.poisson_ratio,
+    ));
+    let resin = b.material(Material::from_shear_modulus(
+        c.wall_material.density_kg_m3,
+        c.wall_material.shear_modulus_pa,
+        c.wall_material.poisson_ratio,
+    ));
+    let k = &c.contact;
+    let pw = PairCoefficients {
+        restitution: k.restitution_pw,
+        friction: k.friction_pw,
+        rolling_friction: k.rolling_friction_pw,
+    };
+    b.pair(
+        glass,
+        glass,
+        PairCoefficients {
+            restitution: k.restitution_pp,
+            friction: k.friction_pp,
+            rolling_friction: k.rolling_friction_pp,
+        },
+    )
+    .pair(glass, resin, pw)
+    .pair(resin, resin, pw);
+    b.model(ModelSpec {
+        normal: k.normal.clone(),
+        tangential: optional(&k.tangential),
+        rolling: optional(&k.rolling),
+        cohesion: k.cohesion.as_ref().map(|co| {
+            (
+                co.model.clone(),
+                co.params.clone().into_iter().collect::<PartParams>(),
+            )
+        }),
+    });
+    let gravity = inclined_gravity(c.trough.inclination_deg);
+    b.gravity(gravity);
+
+    let start = c.time.generation_s;
+    let drive = Harmonic::new(
+        start,
+        vec![HarmonicTerm {
+            axis: Vec3::x(),
+            amplitude: c.drive.amplitude_mm * MM,
+            frequency: c.drive.frequency_hz,
+            phase: c.drive.phase_deg.to_radians(),
+        }],
+    )
+    .context("drive")?;
+    let body = b.body("trough", Box::new(drive));
+    let tr = &c.trough;
+    let trough = Trough {
+        length: tr.length_mm * MM,
+        width: tr.width_mm * MM,
+        asperity_height: tr.h_mm(c.particles.diameter_mm) * MM,
+        tan_alpha: tr.tan_a(),
+        tan_beta: tr.tan_b(),
+        cover_height: tr.cover_height_mm * MM,
+    };
+    b.walls(trough.walls(resin, body).context("trough")?);
+    b.sink(Sink {
+        name: "discharge".into(),
+        body,
+        axis: Vec3::x(),
+        beyond: trough.length,
+    });
+
+    let f = &c.fill;
+    let ry = f.region_y_mm.unwrap_or([0.0, tr.width_mm]);
+    let v = f.initial_velocity_mm_s;
+    b.insertion(InsertionSpec {
+        region_lo: Vec3::new(f.region_x_mm[0], ry[0], f.region_z_mm[0]) * MM,
+        region_hi: Vec3::new(f.region_x_mm[1], ry[1], f.region_z_mm[1]) * MM,
+        count: f.count,
+        rate: f.rate_per_s,
+        start: 0.0,
+        interval: f.batch_interval_s,
+        radius: 0.5 * d,
+        material: glass,
+        velocity: Vec3::new(v[0], v[1], v[2]) * MM,
+        seed: c.run.seed,
+        attempts: 10_000,
+    });
+    b.time_step(match (c.time.dt_s, c.time.rayleigh_fraction) {
+        (Some(dt), _) => TimeStep::Fixed(dt),
+        (None, Some(f)) => TimeStep::RayleighFraction(f),
+        (None, None) => TimeStep::RayleighFraction(0.25),
+    });
+    b.threads(c.run.threads);
+    let sim = b.build().context("building the simulation")?;
+    Ok(Scenario {
+        sim,
+        trough,
+        vibration_start: start,
+        end_time: start + c.time.vibration_s,
+        n_total: f.count,
+        bead_diameter: d,
+        discharge_sink: 0,
+        gravity,
+    })
+}
