@@ -4,3 +4,5 @@
 //! `firmware-protocol`; this crate joins them to files, serial ports and people.
 
 pub mod cli;
+pub mod devices;
+pub mod safety;

@@ -1,0 +1,345 @@
+//! Host driver for the HEV-50 exciter's control box: Modbus RTU over RS-485, with the
+//! register map from config, an explicit timeout on every exchange, and reconnect with
+//! backoff when the link drops (or a frame is corrupted, which leaves the RTU framer out
+//! of step: reopening the port is the simplest way to resynchronise).
+
+use std::time::{Duration, Instant};
+
+use tokio_modbus::client::{Context, Reader, Writer};
+use tokio_modbus::Slave;
+
+use super::port::{self, Backoff};
+use super::regmap::{RegisterMap, Table};
+use super::{DeviceError, ErrorKind, Exciter, ExciterStatus, Lifecycle};
+use crate::safety::Limits;
+
+const DEV: &str = "hev50";
+
+pub struct Hev50 {
+    path: String,
+    map: RegisterMap,
+    limits: Limits,
+    ctx: Option<Context>,
+    state: Lifecycle,
+    frequency_hz: f64,
+    /// How long one exchange may spend reconnecting before it gives up.
+    reconnect_budget: Duration,
+    reconnects: u32,
+}
+
+impl Hev50 {
+    pub fn new(path: impl Into<String>, map: RegisterMap, limits: Limits) -> Self {
+        // Half the watchdog: a link that comes back that quickly keeps the box driving.
+        let reconnect_budget = limits.watchdog_timeout() / 2;
+        Self {
+            path: path.into(),
+            map,
+            limits,
+            ctx: None,
+            state: Lifecycle::Disconnected,
+            frequency_hz: 0.0,
+            reconnect_budget,
+            reconnects: 0,
+        }
+    }
+
+    /// How many times the link was reopened after a failure.
+    pub fn reconnects(&self) -> u32 {
+        self.reconnects
+    }
+
+    fn open(&mut self) -> Result<(), DeviceError> {
+        let s = &self.map.serial;
+        let stream = port::open(DEV, &self.path, s.baud_rate, s.parity, s.stop_bits)?;
+        self.ctx = Some(tokio_modbus::client::rtu::attach_slave(
+            stream,
+            Slave(s.slave_id),
+        ));
+        Ok(())
+    }
+
+    /// Reopens the port with backoff within the reconnect budget.
+    async fn reopen(&mut self) -> Result<(), DeviceError> {
+        self.ctx = None;
+        let deadline = Instant::now() + self.reconnect_budget;
+        let mut backoff = Backoff::default();
+        loop {
+            match self.open() {
+                Ok(()) => {
+                    self.reconnects += 1;
+                    return Ok(());
+                }
+                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(_) => tokio::time::sleep(backoff.next_delay()).await,
+            }
+        }
+    }
+
+    /// One exchange with an explicit timeout; a link failure is retried once after
+    /// reopening the port.
+    async fn exchange<T>(&mut self, what: &str, op: Op) -> Result<T, DeviceError>
+    where
+        T: FromReply,
+    {
+        match self.exchange_once(what, &op).await {
+            Ok(v) => Ok(v),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::Timeout | ErrorKind::Disconnected | ErrorKind::Protocol
+                ) =>
+            {
+                tracing::warn!("{e}; reopening the port");
+                self.reopen().await?;
+                self.exchange_once(what, &op).await
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    async fn exchange_once<T: FromReply>(&mut self, what: &str, op: &Op) -> Result<T, DeviceError> {
+        if self.ctx.is_none() {
+            self.open()?;
+        }
+        let timeout = self.map.timeout();
+        let Some(ctx) = self.ctx.as_mut() else {
+            return Err(DeviceError::new(
+                ErrorKind::Disconnected,
+                DEV,
+                "port not open",
+            ));
+        };
+        let fut = async {
+            match op {
+                Op::Read(Table::Holding, addr, n) => ctx
+                    .read_holding_registers(*addr, *n)
+                    .await
+                    .map(|r| r.map(Reply::Words)),
+                Op::Read(Table::Input, addr, n) => ctx
+                    .read_input_registers(*addr, *n)
+                    .await
+                    .map(|r| r.map(Reply::Words)),
+                Op::Write(addr, v) => ctx
+                    .write_single_register(*addr, *v)
+                    .await
+                    .map(|r| r.map(|()| Reply::Done)),
+            }
+        };
+        let result = match tokio::time::timeout(timeout, fut).await {
+            Err(_) => Err(DeviceError::timeout(DEV, what, timeout)),
+            Ok(Err(tokio_modbus::Error::Transport(e))) => Err(DeviceError::from_io(DEV, what, &e)),
+            Ok(Err(tokio_modbus::Error::Protocol(e))) => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("{what}: {e}"),
+            )),
+            Ok(Ok(Err(code))) => Err(DeviceError::new(
+                ErrorKind::DeviceFault,
+                DEV,
+                format!("{what}: the box answered with Modbus exception {code:?}"),
+            )),
+            Ok(Ok(Ok(reply))) => T::from_reply(reply, what),
+        };
+        if let Err(e) = &result {
+            if e.kind() != ErrorKind::DeviceFault {
+                // A half-read frame may sit in the codec's buffer: start clean next time.
+                self.ctx = None;
+            }
+        }
+        result
+    }
+
+    async fn read(&mut self, what: &str, table: Table, address: u16) -> Result<u16, DeviceError> {
+        let words: Vec<u16> = self.exchange(what, Op::Read(table, address, 1)).await?;
+        words.first().copied().ok_or_else(|| {
+            DeviceError::new(ErrorKind::Protocol, DEV, format!("{what}: empty reply"))
+        })
+    }
+
+    async fn write(&mut self, what: &str, address: u16, value: u16) -> Result<(), DeviceError> {
+        let () = self.exchange(what, Op::Write(address, value)).await?;
+        Ok(())
+    }
+
+    async fn write_amplitude(&mut self, amplitude_mm: f64) -> Result<(), DeviceError> {
+        let reg = &self.map.amplitude_setpoint;
+        let raw = reg
+            .encode("amplitude_setpoint", amplitude_mm)
+            .map_err(|m| DeviceError::new(ErrorKind::OutOfRange, DEV, m))?;
+        let addr = reg.address;
+        self.write("write amplitude setpoint", addr, raw).await
+    }
+
+    fn require(&self, wanted: Lifecycle, action: &str) -> Result<(), DeviceError> {
+        if self.state != wanted {
+            return Err(DeviceError::new(
+                ErrorKind::InvalidState,
+                DEV,
+                format!(
+                    "cannot {action}: the exciter is {:?}, not {wanted:?}",
+                    self.state
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+enum Op {
+    Read(Table, u16, u16),
+    Write(u16, u16),
+}
+
+enum Reply {
+    Words(Vec<u16>),
+    Done,
+}
+
+trait FromReply: Sized {
+    fn from_reply(r: Reply, what: &str) -> Result<Self, DeviceError>;
+}
+
+impl FromReply for Vec<u16> {
+    fn from_reply(r: Reply, what: &str) -> Result<Self, DeviceError> {
+        match r {
+            Reply::Words(w) => Ok(w),
+            Reply::Done => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("{what}: no data"),
+            )),
+        }
+    }
+}
+
+impl FromReply for () {
+    fn from_reply(_: Reply, _: &str) -> Result<Self, DeviceError> {
+        Ok(())
+    }
+}
+
+impl Exciter for Hev50 {
+    fn state(&self) -> Lifecycle {
+        self.state
+    }
+
+    async fn connect(&mut self) -> Result<(), DeviceError> {
+        self.reopen().await?;
+        let st = self.map.status.clone();
+        self.read("read status", st.table, st.address).await?;
+        self.state = Lifecycle::Connected;
+        Ok(())
+    }
+
+    async fn arm(&mut self) -> Result<(), DeviceError> {
+        self.require(Lifecycle::Connected, "arm")?;
+        let wd = self.map.watchdog_timeout.clone();
+        let raw = wd
+            .encode("watchdog_timeout", self.limits.watchdog_timeout_ms as f64)
+            .map_err(|m| DeviceError::new(ErrorKind::OutOfRange, DEV, m))?;
+        self.write("write watchdog timeout", wd.address, raw)
+            .await?;
+        let back = self
+            .read("read back watchdog timeout", Table::Holding, wd.address)
+            .await?;
+        if back != raw {
+            return Err(DeviceError::new(
+                ErrorKind::DeviceFault,
+                DEV,
+                format!("watchdog timeout reads back {back}, wrote {raw}"),
+            ));
+        }
+        self.write_amplitude(0.0).await?;
+        let status = self.poll().await?;
+        if status.fault_code != 0 {
+            return Err(DeviceError::new(
+                ErrorKind::DeviceFault,
+                DEV,
+                format!("box reports fault code {} before arming", status.fault_code),
+            ));
+        }
+        self.state = Lifecycle::Armed;
+        Ok(())
+    }
+
+    async fn start(&mut self, frequency_hz: f64) -> Result<(), DeviceError> {
+        self.require(Lifecycle::Armed, "start the drive")?;
+        self.limits
+            .check(0.0, frequency_hz)
+            .map_err(|e| DeviceError::new(ErrorKind::OutOfRange, DEV, e.to_string()))?;
+        let reg = self.map.frequency_setpoint.clone();
+        let raw = reg
+            .encode("frequency_setpoint", frequency_hz)
+            .map_err(|m| DeviceError::new(ErrorKind::OutOfRange, DEV, m))?;
+        self.write("write frequency setpoint", reg.address, raw)
+            .await?;
+        self.write_amplitude(0.0).await?;
+        let run = self.map.run.clone();
+        self.write("write run", run.address, run.run_value).await?;
+        self.frequency_hz = frequency_hz;
+        self.state = Lifecycle::Driving;
+        Ok(())
+    }
+
+    async fn set_amplitude(&mut self, amplitude_mm: f64) -> Result<(), DeviceError> {
+        self.require(Lifecycle::Driving, "set the amplitude")?;
+        self.limits
+            .check(amplitude_mm, self.frequency_hz)
+            .map_err(|e| DeviceError::new(ErrorKind::OutOfRange, DEV, e.to_string()))?;
+        self.write_amplitude(amplitude_mm).await
+    }
+
+    async fn poll(&mut self) -> Result<ExciterStatus, DeviceError> {
+        let (st, fc, cur) = (
+            self.map.status.clone(),
+            self.map.fault_code.clone(),
+            self.map.drive_current.clone(),
+        );
+        let status = self.read("read status", st.table, st.address).await?;
+        let fault_code = self.read("read fault code", fc.table, fc.address).await?;
+        let current = self
+            .read("read drive current", cur.table, cur.address)
+            .await?;
+        let bit = |b: u8| status & (1 << b) != 0;
+        let s = ExciterStatus {
+            driving: bit(st.driving_bit),
+            fault_code,
+            watchdog_tripped: bit(st.watchdog_bit),
+            drive_current_a: cur.decode(current),
+        };
+        if self.state == Lifecycle::Driving && !s.driving {
+            // The box stopped by itself (watchdog, fault or reboot): we are no longer driving.
+            self.state = Lifecycle::Connected;
+            return Err(DeviceError::new(
+                ErrorKind::DeviceFault,
+                DEV,
+                format!(
+                    "the box stopped driving (fault code {}, watchdog tripped: {})",
+                    s.fault_code, s.watchdog_tripped
+                ),
+            ));
+        }
+        Ok(s)
+    }
+
+    async fn stop(&mut self) -> Result<(), DeviceError> {
+        self.require(Lifecycle::Driving, "stop the drive")?;
+        self.write_amplitude(0.0).await?;
+        let run = self.map.run.clone();
+        self.write("write stop", run.address, run.stop_value)
+            .await?;
+        self.state = Lifecycle::Armed;
+        Ok(())
+    }
+
+    async fn emergency_stop(&mut self) -> Result<(), DeviceError> {
+        let run = self.map.run.clone();
+        // Stop first: it is the write that matters if only one gets through.
+        let stop = self.write("write stop", run.address, run.stop_value).await;
+        let zero = self.write_amplitude(0.0).await;
+        if self.state == Lifecycle::Driving {
+            self.state = Lifecycle::Connected;
+        }
+        stop.and(zero)
+    }
+}
