@@ -3,6 +3,8 @@
 //! The engine lives in the `sim` crate and the sensor-gateway wire format in
 //! `firmware-protocol`; this crate joins them to files, serial ports and people.
 
+pub mod bench;
 pub mod cli;
 pub mod devices;
+pub mod record;
 pub mod safety;

@@ -2,6 +2,9 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod devices;
+
 /// vibrotwin: controller and digital twin of a finned vibratory conveyor.
 #[derive(Debug, Parser)]
 #[command(name = "vibrotwin", version, about)]
@@ -11,11 +14,19 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Simulated bench devices.
+    Devices(devices::DevicesArgs),
+    /// Bench runs and run records.
+    Bench(bench::BenchArgs),
+}
 
 impl Cli {
     /// Runs the chosen subcommand.
     pub fn run(self) -> anyhow::Result<()> {
-        match self.command {}
+        match self.command {
+            Command::Devices(a) => a.run(),
+            Command::Bench(a) => a.run(),
+        }
     }
 }

@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod error;
+pub mod gateway;
 pub mod hev50;
 pub mod port;
 pub mod regmap;

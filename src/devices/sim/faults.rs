@@ -48,9 +48,11 @@ impl Fault {
             "stall" => Fault::Stall { for_ms: num("ms")? },
             "reboot" => Fault::Reboot,
             "alarm" => Fault::SensorAlarm { for_ms: num("ms")? },
-            _ => return Err(format!(
+            _ => {
+                return Err(format!(
                 "unknown fault `{name}` (expected disconnect, garbage, crc, stall, reboot, alarm)"
-            )),
+            ))
+            }
         })
     }
 }

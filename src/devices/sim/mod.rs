@@ -3,7 +3,9 @@
 
 pub mod exciter_box;
 pub mod faults;
+pub mod gateway;
 pub mod port;
+pub mod truth;
 
 pub use faults::Fault;
 pub use port::{PortSpec, SimPort};

@@ -1,0 +1,422 @@
+//! Host driver for the sensor gateway (`firmware-protocol` over serial): version
+//! handshake, streaming set-up, decoding of sample blocks into millimetres, detection of
+//! lost frames and samples from sequence numbers and device timestamps, heartbeats, and
+//! reconnect with backoff.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use firmware_protocol::{
+    encode, Calibration, Command, Decoder, DeviceInfo, FeedResult, Frame, Message, StatusFlags,
+    MAX_FRAME_LEN, PROTOCOL_VERSION,
+};
+use tokio::io::{AsyncReadExt, AsyncWriteExt, WriteHalf};
+use tokio::sync::mpsc;
+use tokio_serial::SerialStream;
+
+use super::port::{self, Backoff};
+use super::regmap::Parity;
+use super::{DeviceError, ErrorKind, Lifecycle};
+
+const DEV: &str = "gateway";
+
+/// Line and streaming settings of the gateway (from the bench config).
+#[derive(Debug, Clone)]
+pub struct GatewaySettings {
+    pub path: String,
+    pub baud_rate: u32,
+    pub sample_rate_hz: u32,
+    pub timeout: Duration,
+    /// Stream the heap gauge on channel 1 as well.
+    pub heap_channel: bool,
+    /// What the heap gauge reads (mm from its measuring centre) over the empty silo floor.
+    pub heap_empty_reading_mm: f64,
+    /// How long a reconnect may keep trying.
+    pub reconnect_budget: Duration,
+}
+
+/// Lost data found between two blocks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LostData {
+    pub frames_lost: u16,
+    /// Device time of the last sample before and the first sample after the hole, in s.
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+/// One sample block, converted.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    /// (device time s, trough displacement mm)
+    pub displacement: Vec<(f64, f64)>,
+    /// (device time s, heap height mm)
+    pub heap: Vec<(f64, f64)>,
+    pub flags: StatusFlags,
+    pub lost: Option<LostData>,
+    pub arrived: Instant,
+}
+
+enum Incoming {
+    Frame(Frame),
+    Closed(String),
+}
+
+pub struct Gateway {
+    s: GatewaySettings,
+    writer: Option<WriteHalf<SerialStream>>,
+    rx: Option<mpsc::Receiver<Incoming>>,
+    reader: Option<tokio::task::JoinHandle<()>>,
+    seq: u16,
+    info: Option<DeviceInfo>,
+    cal: [Calibration; 2],
+    pending: VecDeque<Frame>,
+    last_dev_seq: Option<u16>,
+    last_sample_ns: Option<u64>,
+    state: Lifecycle,
+    reconnects: u32,
+    decode_errors: u64,
+}
+
+impl Gateway {
+    pub fn new(s: GatewaySettings) -> Self {
+        Self {
+            s,
+            writer: None,
+            rx: None,
+            reader: None,
+            seq: 0,
+            info: None,
+            cal: [
+                Calibration::hg_c1030_default(),
+                Calibration::hg_c1100(12, 5.0),
+            ],
+            pending: VecDeque::new(),
+            last_dev_seq: None,
+            last_sample_ns: None,
+            state: Lifecycle::Disconnected,
+            reconnects: 0,
+            decode_errors: 0,
+        }
+    }
+
+    pub fn state(&self) -> Lifecycle {
+        self.state
+    }
+
+    pub fn info(&self) -> Option<&DeviceInfo> {
+        self.info.as_ref()
+    }
+
+    pub fn reconnects(&self) -> u32 {
+        self.reconnects
+    }
+
+    /// Frames the reader had to discard (garbage, bad CRC).
+    pub fn decode_errors(&self) -> u64 {
+        self.decode_errors
+    }
+
+    /// Opens the port and does the version handshake.
+    pub async fn connect(&mut self) -> Result<(), DeviceError> {
+        self.close().await;
+        let stream = port::open(DEV, &self.s.path, self.s.baud_rate, Parity::None, 1)?;
+        let (mut rd, wr) = tokio::io::split(stream);
+        let (tx, rx) = mpsc::channel(1024);
+        self.reader = Some(tokio::spawn(async move {
+            let mut dec = Decoder::<MAX_FRAME_LEN>::new();
+            let mut buf = [0u8; 1024];
+            loop {
+                let n = match rd.read(&mut buf).await {
+                    Ok(0) => {
+                        let _ = tx.send(Incoming::Closed("end of file".into())).await;
+                        return;
+                    }
+                    Ok(n) => n,
+                    Err(e) => {
+                        let _ = tx.send(Incoming::Closed(e.to_string())).await;
+                        return;
+                    }
+                };
+                let mut input = &buf[..n];
+                loop {
+                    match dec.feed(input) {
+                        FeedResult::Consumed => break,
+                        FeedResult::Frame {
+                            frame, remaining, ..
+                        } => {
+                            input = remaining;
+                            if tx.send(Incoming::Frame(frame)).await.is_err() {
+                                return;
+                            }
+                        }
+                        // The decoder resynchronises by itself; lost frames show as seq gaps.
+                        FeedResult::Error { remaining, .. } => input = remaining,
+                    }
+                }
+            }
+        }));
+        self.writer = Some(wr);
+        self.rx = Some(rx);
+        self.last_dev_seq = None;
+        let seq = self
+            .send(Message::Hello {
+                protocol_version: PROTOCOL_VERSION,
+            })
+            .await?;
+        let reply = self.wait_reply(seq, "hello").await?;
+        match reply {
+            Message::HelloAck(info) if info.protocol_version == PROTOCOL_VERSION => {
+                let fs = info.full_scale_volts();
+                self.cal = [
+                    Calibration::hg_c1030(info.adc_bits, fs),
+                    Calibration::hg_c1100(info.adc_bits, fs),
+                ];
+                self.info = Some(info);
+                self.state = Lifecycle::Connected;
+                Ok(())
+            }
+            Message::HelloAck(info) => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!(
+                    "gateway speaks protocol {}, host speaks {PROTOCOL_VERSION}",
+                    info.protocol_version
+                ),
+            )),
+            other => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("hello refused: {other:?}"),
+            )),
+        }
+    }
+
+    /// Closes the port: both halves, so that it can be opened (exclusively) again.
+    async fn close(&mut self) {
+        self.mark_closed();
+        if let Some(r) = self.reader.take() {
+            r.abort();
+            let _ = r.await;
+        }
+    }
+
+    fn mark_closed(&mut self) {
+        self.writer = None;
+        self.rx = None;
+        self.pending.clear();
+        self.state = Lifecycle::Disconnected;
+    }
+
+    async fn send(&mut self, msg: Message) -> Result<u16, DeviceError> {
+        let seq = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        let mut buf = [0u8; MAX_FRAME_LEN];
+        let n = encode(&Frame::new(seq, msg), &mut buf)
+            .map_err(|e| DeviceError::new(ErrorKind::Other, DEV, format!("encode: {e:?}")))?;
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| DeviceError::new(ErrorKind::Disconnected, DEV, "not connected"))?;
+        match tokio::time::timeout(self.s.timeout, w.write_all(&buf[..n])).await {
+            Err(_) => Err(DeviceError::timeout(DEV, "write", self.s.timeout)),
+            Ok(Err(e)) => {
+                let err = DeviceError::from_io(DEV, "write", &e);
+                self.mark_closed();
+                Err(err)
+            }
+            Ok(Ok(())) => Ok(seq),
+        }
+    }
+
+    /// Waits for the reply to host frame `seq`, keeping sample blocks that arrive meanwhile.
+    async fn wait_reply(&mut self, seq: u16, what: &str) -> Result<Message, DeviceError> {
+        let deadline = tokio::time::Instant::now() + self.s.timeout;
+        loop {
+            let rx = self
+                .rx
+                .as_mut()
+                .ok_or_else(|| DeviceError::new(ErrorKind::Disconnected, DEV, "not connected"))?;
+            let item = match tokio::time::timeout_at(deadline, rx.recv()).await {
+                Err(_) => return Err(DeviceError::timeout(DEV, what, self.s.timeout)),
+                Ok(None) => return Err(self.closed("reader stopped")),
+                Ok(Some(Incoming::Closed(why))) => return Err(self.closed(&why)),
+                Ok(Some(Incoming::Frame(f))) => f,
+            };
+            match item.message {
+                Message::HelloAck(_) => return Ok(item.message),
+                Message::Ack { in_reply_to } | Message::Nack { in_reply_to, .. }
+                    if in_reply_to == seq =>
+                {
+                    return Ok(item.message)
+                }
+                Message::SampleBlock(_) => self.pending.push_back(item),
+                _ => {}
+            }
+        }
+    }
+
+    fn closed(&mut self, why: &str) -> DeviceError {
+        self.mark_closed();
+        DeviceError::new(ErrorKind::Disconnected, DEV, format!("line closed: {why}"))
+    }
+
+    async fn command(&mut self, cmd: Command) -> Result<(), DeviceError> {
+        let seq = self.send(Message::Command(cmd)).await?;
+        match self.wait_reply(seq, &format!("{cmd:?}")).await? {
+            Message::Ack { .. } => Ok(()),
+            Message::Nack { reason, .. } => Err(DeviceError::new(
+                ErrorKind::DeviceFault,
+                DEV,
+                format!("{cmd:?} refused: {reason:?}"),
+            )),
+            other => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("unexpected reply {other:?}"),
+            )),
+        }
+    }
+
+    /// Sets the rate, tares the laser at rest (its present reading becomes 0 mm) and
+    /// starts streaming. `Connected → Armed`.
+    pub async fn start_streaming(&mut self, tare: bool) -> Result<(), DeviceError> {
+        if self.state == Lifecycle::Disconnected {
+            return Err(DeviceError::new(
+                ErrorKind::InvalidState,
+                DEV,
+                "start streaming: not connected",
+            ));
+        }
+        self.command(Command::StopStreaming).await?;
+        self.command(Command::SetSampleRate {
+            hz: self.s.sample_rate_hz,
+        })
+        .await?;
+        if tare {
+            self.command(Command::Zero { channel: 0 }).await?;
+        }
+        let mask = if self.s.heap_channel { 0b11 } else { 0b01 };
+        self.command(Command::StartStreaming { channel_mask: mask })
+            .await?;
+        self.state = Lifecycle::Armed;
+        Ok(())
+    }
+
+    pub async fn stop_streaming(&mut self) -> Result<(), DeviceError> {
+        self.command(Command::StopStreaming).await?;
+        self.state = Lifecycle::Connected;
+        Ok(())
+    }
+
+    /// Liveness message; the device stops streaming if it hears nothing for 5 s.
+    pub async fn heartbeat(&mut self, host_time_us: u64) -> Result<(), DeviceError> {
+        self.send(Message::Command(Command::Heartbeat { host_time_us }))
+            .await
+            .map(|_| ())
+    }
+
+    /// Reconnects with backoff and restarts streaming without a new tare.
+    pub async fn reconnect(&mut self) -> Result<(), DeviceError> {
+        let deadline = Instant::now() + self.s.reconnect_budget;
+        let mut backoff = Backoff::default();
+        loop {
+            let r = match self.connect().await {
+                Ok(()) => self.start_streaming(false).await,
+                Err(e) => Err(e),
+            };
+            match r {
+                Ok(()) => {
+                    self.reconnects += 1;
+                    return Ok(());
+                }
+                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(_) => tokio::time::sleep(backoff.next_delay()).await,
+            }
+        }
+    }
+
+    /// The next sample block, or `None` if none arrived by `deadline`.
+    pub async fn recv(
+        &mut self,
+        deadline: tokio::time::Instant,
+    ) -> Result<Option<Batch>, DeviceError> {
+        loop {
+            let frame = if let Some(f) = self.pending.pop_front() {
+                f
+            } else {
+                let rx = self.rx.as_mut().ok_or_else(|| {
+                    DeviceError::new(ErrorKind::Disconnected, DEV, "not connected")
+                })?;
+                match tokio::time::timeout_at(deadline, rx.recv()).await {
+                    Err(_) => return Ok(None),
+                    Ok(None) => return Err(self.closed("reader stopped")),
+                    Ok(Some(Incoming::Closed(why))) => return Err(self.closed(&why)),
+                    Ok(Some(Incoming::Frame(f))) => f,
+                }
+            };
+            let lost_frames = match self.last_dev_seq {
+                Some(prev) => frame.seq.wrapping_sub(prev).wrapping_sub(1),
+                None => 0,
+            };
+            self.last_dev_seq = Some(frame.seq);
+            if let Message::SampleBlock(block) = frame.message {
+                return self.convert(&block, lost_frames).map(Some);
+            }
+        }
+    }
+
+    fn convert(
+        &mut self,
+        b: &firmware_protocol::SampleBlock,
+        frames_lost: u16,
+    ) -> Result<Batch, DeviceError> {
+        let n = b.samples_per_channel();
+        let interval = u64::from(b.sample_interval_ns());
+        let first_ns = b.sample_time_ns(0);
+        let mut lost = None;
+        if let Some(prev) = self.last_sample_ns {
+            if first_ns <= prev {
+                return Err(DeviceError::new(
+                    ErrorKind::DeviceFault,
+                    DEV,
+                    format!("device clock went back from {prev} ns to {first_ns} ns: the gateway restarted"),
+                ));
+            }
+            if first_ns > prev + interval + interval / 2 || frames_lost > 0 {
+                lost = Some(LostData {
+                    frames_lost,
+                    from_s: prev as f64 * 1e-9,
+                    to_s: first_ns as f64 * 1e-9,
+                });
+            }
+        }
+        self.last_sample_ns = Some(b.sample_time_ns(n - 1));
+        let t = |i: usize| b.sample_time_ns(i) as f64 * 1e-9;
+        let displacement = match b.channel_counts(0) {
+            Some(c) => c
+                .enumerate()
+                .map(|(i, v)| (t(i), f64::from(self.cal[0].counts_to_mm(v))))
+                .collect(),
+            None => Vec::new(),
+        };
+        let heap = match b.channel_counts(1) {
+            Some(c) => c
+                .enumerate()
+                .map(|(i, v)| {
+                    (
+                        t(i),
+                        self.s.heap_empty_reading_mm - f64::from(self.cal[1].counts_to_mm(v)),
+                    )
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        Ok(Batch {
+            displacement,
+            heap,
+            flags: b.status(),
+            lost,
+            arrived: Instant::now(),
+        })
+    }
+}
