@@ -235,6 +235,8 @@ async fn run_setpoint(
     let mut last_heartbeat = Instant::now();
     let mut measured = None;
     let mut hold_amplitude = None;
+    let mut seen_skipped = gw.skipped_bytes();
+    let mut seen_reconnects = ex.reconnects();
     let mut recent: std::collections::VecDeque<(Instant, f64)> = Default::default();
     let mut next_tick = tokio::time::Instant::now();
     let result: Result<(), BenchError> = async {
@@ -267,6 +269,15 @@ async fn run_setpoint(
                         })
                     }
                 }
+            }
+            if gw.skipped_bytes() > seen_skipped {
+                let n = gw.skipped_bytes() - seen_skipped;
+                seen_skipped = gw.skipped_bytes();
+                acq.rec.event(acq.last_t, "link_noise", &format!("gateway line: {n} byte(s) discarded by the decoder"))?;
+            }
+            if ex.reconnects() > seen_reconnects {
+                seen_reconnects = ex.reconnects();
+                acq.rec.event(acq.last_t, "exciter_link_recovered", "Modbus exchange failed and succeeded after reopening the port")?;
             }
             if stop.load(Ordering::SeqCst) {
                 return Err(BenchError::Tripped {

@@ -57,7 +57,8 @@ pub struct Batch {
 }
 
 enum Incoming {
-    Frame(Frame),
+    /// A frame and the garbage bytes the decoder skipped before it.
+    Frame(Frame, usize),
     Closed(String),
 }
 
@@ -74,7 +75,7 @@ pub struct Gateway {
     last_sample_ns: Option<u64>,
     state: Lifecycle,
     reconnects: u32,
-    decode_errors: u64,
+    skipped: u64,
 }
 
 impl Gateway {
@@ -95,7 +96,7 @@ impl Gateway {
             last_sample_ns: None,
             state: Lifecycle::Disconnected,
             reconnects: 0,
-            decode_errors: 0,
+            skipped: 0,
         }
     }
 
@@ -111,9 +112,9 @@ impl Gateway {
         self.reconnects
     }
 
-    /// Frames the reader had to discard (garbage, bad CRC).
-    pub fn decode_errors(&self) -> u64 {
-        self.decode_errors
+    /// Bytes the decoder has discarded so far (line noise, corrupted frames).
+    pub fn skipped_bytes(&self) -> u64 {
+        self.skipped
     }
 
     /// Opens the port and does the version handshake.
@@ -142,10 +143,12 @@ impl Gateway {
                     match dec.feed(input) {
                         FeedResult::Consumed => break,
                         FeedResult::Frame {
-                            frame, remaining, ..
+                            frame,
+                            skipped,
+                            remaining,
                         } => {
                             input = remaining;
-                            if tx.send(Incoming::Frame(frame)).await.is_err() {
+                            if tx.send(Incoming::Frame(frame, skipped)).await.is_err() {
                                 return;
                             }
                         }
@@ -240,7 +243,10 @@ impl Gateway {
                 Err(_) => return Err(DeviceError::timeout(DEV, what, self.s.timeout)),
                 Ok(None) => return Err(self.closed("reader stopped")),
                 Ok(Some(Incoming::Closed(why))) => return Err(self.closed(&why)),
-                Ok(Some(Incoming::Frame(f))) => f,
+                Ok(Some(Incoming::Frame(f, skipped))) => {
+                    self.skipped += skipped as u64;
+                    f
+                }
             };
             match item.message {
                 Message::HelloAck(_) => return Ok(item.message),
@@ -351,7 +357,10 @@ impl Gateway {
                     Err(_) => return Ok(None),
                     Ok(None) => return Err(self.closed("reader stopped")),
                     Ok(Some(Incoming::Closed(why))) => return Err(self.closed(&why)),
-                    Ok(Some(Incoming::Frame(f))) => f,
+                    Ok(Some(Incoming::Frame(f, skipped))) => {
+                        self.skipped += skipped as u64;
+                        f
+                    }
                 }
             };
             let lost_frames = match self.last_dev_seq {

@@ -1,0 +1,51 @@
+//! Shared set-up for the bench tests: a short recipe, fast limits, simulated devices.
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use vibrotwin::bench::config::{Recipe, Setpoint};
+use vibrotwin::bench::simulated::{self, SimBench, SimOptions};
+use vibrotwin::bench::Bench;
+
+pub fn bench_template() -> Bench {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut b = Bench::load(&root.join("configs/devices/bench.toml")).expect("shipped bench config");
+    b.config.limits.ramp_rate_mm_per_s = 2.0; // 0.3 mm in 150 ms: short tests
+    b
+}
+
+pub fn recipe(setpoints: &[(f64, f64, f64)]) -> Recipe {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let limits = bench_template().config.limits;
+    let mut r = Recipe::load(&root.join("configs/recipes/quick.toml"), &limits).expect("recipe");
+    r.id_prefix = "test".into();
+    r.setpoints = setpoints
+        .iter()
+        .map(|&(amplitude_mm, frequency_hz, duration_s)| Setpoint {
+            amplitude_mm,
+            frequency_hz,
+            duration_s,
+        })
+        .collect();
+    r
+}
+
+pub fn sim(dir: &Path) -> (SimBench, Bench) {
+    let t = bench_template();
+    let sim = simulated::spawn(&t.map, dir, None, None, SimOptions::default()).expect("sim");
+    let b = sim.bench(&t);
+    (sim, b)
+}
+
+/// Waits (up to `limit`) until the simulated box drives; returns when it started.
+pub async fn wait_driving(sim: &SimBench, limit: Duration) -> Instant {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if sim.exciter.state().running {
+            return Instant::now();
+        }
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    panic!("the box never started driving");
+}
