@@ -5,7 +5,7 @@
 //! record, never dropped silently.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::thread::JoinHandle;
@@ -142,83 +142,91 @@ impl Recorder {
     }
 }
 
+/// A file and the complete rows not yet written to it. Rows are only ever written whole,
+/// in one `write_all` per flush, so a killed process leaves no half row behind.
+struct RowFile {
+    path: PathBuf,
+    file: File,
+    pending: Vec<u8>,
+}
+
+impl RowFile {
+    fn create(path: PathBuf) -> Result<Self, WriteError> {
+        let file = File::create(&path).map_err(io_err(&path))?;
+        Ok(Self {
+            path,
+            file,
+            pending: Vec::with_capacity(64 * 1024),
+        })
+    }
+
+    fn flush(&mut self) -> Result<(), WriteError> {
+        if !self.pending.is_empty() {
+            self.file.write_all(&self.pending).map_err(io_err(&self.path))?;
+            self.pending.clear();
+        }
+        Ok(())
+    }
+
+    fn sync(&mut self) -> Result<(), WriteError> {
+        self.flush()?;
+        self.file.sync_data().map_err(io_err(&self.path))
+    }
+}
+
 struct Files {
-    displacement: (PathBuf, BufWriter<File>),
-    heap: (PathBuf, BufWriter<File>),
-    events_path: PathBuf,
-    events: csv::Writer<File>,
+    displacement: RowFile,
+    heap: RowFile,
+    /// Event rows go through the csv crate, which quotes details with commas or quotes.
+    events: RowFile,
 }
 
 impl Files {
     fn open(dir: &Path) -> Result<Self, WriteError> {
-        let open = |name: &str, header: &str| -> Result<(PathBuf, BufWriter<File>), WriteError> {
-            let p = dir.join(name);
-            let mut w = BufWriter::new(File::create(&p).map_err(io_err(&p))?);
-            writeln!(w, "{header}").map_err(io_err(&p))?;
-            Ok((p, w))
+        let mut f = Self {
+            displacement: RowFile::create(dir.join("displacement.csv"))?,
+            heap: RowFile::create(dir.join("heap.csv"))?,
+            events: RowFile::create(dir.join("events.csv"))?,
         };
-        let events_path = dir.join("events.csv");
-        let mut events =
-            csv::Writer::from_writer(File::create(&events_path).map_err(io_err(&events_path))?);
-        events
-            .write_record(super::EVENTS_HEADER)
-            .map_err(|e| WriteError::Io {
-                path: events_path.clone(),
-                source: e.into(),
-            })?;
-        Ok(Self {
-            displacement: open("displacement.csv", "t_s,x_mm")?,
-            heap: open("heap.csv", "t_s,h_mm")?,
-            events_path,
-            events,
-        })
+        f.displacement.pending.extend_from_slice(b"t_s,x_mm\n");
+        f.heap.pending.extend_from_slice(b"t_s,h_mm\n");
+        f.event_row(super::EVENTS_HEADER.map(String::from))?;
+        Ok(f)
+    }
+
+    fn event_row(&mut self, row: [String; 3]) -> Result<(), WriteError> {
+        let path = self.events.path.clone();
+        let err = |e: std::io::Error| WriteError::Io { path: path.clone(), source: e };
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&row).map_err(|e| err(e.into()))?;
+        let bytes = w.into_inner().map_err(|e| err(e.into_error()))?;
+        self.events.pending.extend_from_slice(&bytes);
+        Ok(())
     }
 
     fn write(&mut self, item: Item) -> Result<(), WriteError> {
         match item {
             Item::Displacement(t, x) => {
-                let (p, w) = &mut self.displacement;
-                writeln!(w, "{t:.7},{x:.5}").map_err(io_err(p))
+                let _ = writeln!(self.displacement.pending, "{t:.7},{x:.5}");
             }
             Item::Heap(t, h) => {
-                let (p, w) = &mut self.heap;
-                writeln!(w, "{t:.4},{h:.4}").map_err(io_err(p))
+                let _ = writeln!(self.heap.pending, "{t:.4},{h:.4}");
             }
-            Item::Event(t, kind, detail) => self
-                .events
-                .write_record([format!("{t:.6}"), kind, detail])
-                .map_err(|e| WriteError::Io {
-                    path: self.events_path.clone(),
-                    source: e.into(),
-                }),
+            Item::Event(t, kind, detail) => self.event_row([format!("{t:.6}"), kind, detail])?,
         }
+        Ok(())
     }
 
     fn flush_all(&mut self) -> Result<(), WriteError> {
-        self.displacement
-            .1
-            .flush()
-            .map_err(io_err(&self.displacement.0))?;
-        self.heap.1.flush().map_err(io_err(&self.heap.0))?;
-        self.events.flush().map_err(io_err(&self.events_path))
+        self.displacement.flush()?;
+        self.heap.flush()?;
+        self.events.flush()
     }
 
     fn sync_all(&mut self) -> Result<(), WriteError> {
-        self.flush_all()?;
-        self.displacement
-            .1
-            .get_ref()
-            .sync_data()
-            .map_err(io_err(&self.displacement.0))?;
-        self.heap
-            .1
-            .get_ref()
-            .sync_data()
-            .map_err(io_err(&self.heap.0))?;
-        self.events
-            .get_ref()
-            .sync_data()
-            .map_err(io_err(&self.events_path))
+        self.displacement.sync()?;
+        self.heap.sync()?;
+        self.events.sync()
     }
 
     fn run(mut self, rx: Receiver<Item>) -> Result<u64, WriteError> {
