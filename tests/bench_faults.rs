@@ -69,7 +69,11 @@ async fn gateway_garbage_is_recovered_and_noted() {
     let (res, rec, running) = run_with(Target::Gateway, Fault::Garbage { bytes: 300 }).await;
     res.expect("run completes");
     assert!(!running);
-    assert!(kinds(&rec).contains(&"link_noise".into()), "{:?}", kinds(&rec));
+    assert!(
+        kinds(&rec).contains(&"link_noise".into()),
+        "{:?}",
+        kinds(&rec)
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -78,7 +82,11 @@ async fn gateway_crc_error_is_recovered_and_the_gap_recorded() {
     res.expect("run completes");
     assert!(kinds(&rec).contains(&"gap".into()), "{:?}", kinds(&rec));
     // The reader sees the hole in the series as well as the event.
-    assert!(rec.gaps.iter().any(|g| g.file == "displacement.csv"), "{:?}", rec.gaps);
+    assert!(
+        rec.gaps.iter().any(|g| g.file == "displacement.csv"),
+        "{:?}",
+        rec.gaps
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -114,13 +122,21 @@ async fn exciter_crc_error_and_garbage_are_recovered() {
         let (res, rec, running) = run_with(Target::Exciter, fault).await;
         res.expect("run completes");
         assert!(!running);
-        assert!(kinds(&rec).contains(&"exciter_link_recovered".into()), "{:?}", kinds(&rec));
+        assert!(
+            kinds(&rec).contains(&"exciter_link_recovered".into()),
+            "{:?}",
+            kinds(&rec)
+        );
     }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn exciter_stall_disconnect_and_reboot_stop_the_drive() {
-    for fault in [Fault::Stall { for_ms: 500 }, Fault::Disconnect { for_ms: 500 }, Fault::Reboot] {
+    for fault in [
+        Fault::Stall { for_ms: 500 },
+        Fault::Disconnect { for_ms: 500 },
+        Fault::Reboot,
+    ] {
         let (res, rec, running) = run_with(Target::Exciter, fault.clone()).await;
         assert_stopped(&res, &rec, running, "device_fault");
     }

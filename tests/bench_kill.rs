@@ -42,14 +42,28 @@ async fn kill_9_host_box_watchdog_stops_the_drive() {
     assert!(!st.running, "the box still drives 3 s after the host died");
     let (stopped_at, on, why) = *st.history.last().expect("history");
     assert!(!on);
-    assert_eq!(why, "watchdog", "stopped by the watchdog, not by the dead host");
+    assert_eq!(
+        why, "watchdog",
+        "stopped by the watchdog, not by the dead host"
+    );
     let after = stopped_at.saturating_duration_since(killed);
-    eprintln!("drive stopped {} ms after kill -9 (watchdog {} ms)", after.as_millis(), watchdog.as_millis());
+    eprintln!(
+        "drive stopped {} ms after kill -9 (watchdog {} ms)",
+        after.as_millis(),
+        watchdog.as_millis()
+    );
     // The watchdog counts from the last request, which came before the kill; 1 ms ticker.
     assert!(after <= watchdog + Duration::from_millis(50), "{after:?}");
 
     // Everything up to the last flush is there and valid.
     let run = read_run(&out.join("paper-A0.30_f50")).expect("record readable after kill -9");
-    assert!(run.displacement.len() > 2000, "{} rows", run.displacement.len());
-    assert_eq!(run.events.first().map(|e| e.kind.as_str()), Some("drive_on"));
+    assert!(
+        run.displacement.len() > 2000,
+        "{} rows",
+        run.displacement.len()
+    );
+    assert_eq!(
+        run.events.first().map(|e| e.kind.as_str()),
+        Some("drive_on")
+    );
 }

@@ -25,7 +25,10 @@ async fn full_run_records_every_setpoint() {
     assert_eq!(r.run.drive.amplitude_mm, 0.3);
     assert!(r.gaps.is_empty(), "no gaps: {:?}", r.gaps);
     let kinds: Vec<&str> = r.events.iter().map(|e| e.kind.as_str()).collect();
-    assert_eq!(kinds, ["drive_on", "ramp_up_done", "ramp_down", "drive_off"]);
+    assert_eq!(
+        kinds,
+        ["drive_on", "ramp_up_done", "ramp_down", "drive_off"]
+    );
     // 5 kHz for ramp up (0.15 s) + hold (0.6 s) + ramp down (0.15 s), with slack for ticks.
     let n = r.displacement.len();
     assert!((4000..6500).contains(&n), "{n} displacement rows");
@@ -38,7 +41,9 @@ async fn full_run_records_every_setpoint() {
         .filter(|(t, _)| (hold_from..hold_to).contains(t))
         .map(|&(_, x)| x)
         .collect();
-    let (lo, hi) = xs.iter().fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
     let a = 0.5 * (hi - lo);
     assert!((0.25..0.31).contains(&a), "measured amplitude {a} mm");
     // The heap grows while driving (Γ = 1.0 g·… > 1 at 0.3 mm, 50 Hz).

@@ -273,11 +273,19 @@ async fn run_setpoint(
             if gw.skipped_bytes() > seen_skipped {
                 let n = gw.skipped_bytes() - seen_skipped;
                 seen_skipped = gw.skipped_bytes();
-                acq.rec.event(acq.last_t, "link_noise", &format!("gateway line: {n} byte(s) discarded by the decoder"))?;
+                acq.rec.event(
+                    acq.last_t,
+                    "link_noise",
+                    &format!("gateway line: {n} byte(s) discarded by the decoder"),
+                )?;
             }
             if ex.reconnects() > seen_reconnects {
                 seen_reconnects = ex.reconnects();
-                acq.rec.event(acq.last_t, "exciter_link_recovered", "Modbus exchange failed and succeeded after reopening the port")?;
+                acq.rec.event(
+                    acq.last_t,
+                    "exciter_link_recovered",
+                    "Modbus exchange failed and succeeded after reopening the port",
+                )?;
             }
             if stop.load(Ordering::SeqCst) {
                 return Err(BenchError::Tripped {

@@ -56,6 +56,8 @@ pub struct Batch {
     pub arrived: Instant,
 }
 
+// Not boxed: each frame is moved once, through a bounded channel.
+#[allow(clippy::large_enum_variant)]
 enum Incoming {
     /// A frame and the garbage bytes the decoder skipped before it.
     Frame(Frame, usize),

@@ -162,7 +162,9 @@ impl RowFile {
 
     fn flush(&mut self) -> Result<(), WriteError> {
         if !self.pending.is_empty() {
-            self.file.write_all(&self.pending).map_err(io_err(&self.path))?;
+            self.file
+                .write_all(&self.pending)
+                .map_err(io_err(&self.path))?;
             self.pending.clear();
         }
         Ok(())
@@ -196,7 +198,10 @@ impl Files {
 
     fn event_row(&mut self, row: [String; 3]) -> Result<(), WriteError> {
         let path = self.events.path.clone();
-        let err = |e: std::io::Error| WriteError::Io { path: path.clone(), source: e };
+        let err = |e: std::io::Error| WriteError::Io {
+            path: path.clone(),
+            source: e,
+        };
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record(&row).map_err(|e| err(e.into()))?;
         let bytes = w.into_inner().map_err(|e| err(e.into_error()))?;

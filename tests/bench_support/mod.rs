@@ -10,7 +10,8 @@ use vibrotwin::bench::Bench;
 
 pub fn bench_template() -> Bench {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut b = Bench::load(&root.join("configs/devices/bench.toml")).expect("shipped bench config");
+    let mut b =
+        Bench::load(&root.join("configs/devices/bench.toml")).expect("shipped bench config");
     b.config.limits.ramp_rate_mm_per_s = 2.0; // 0.3 mm in 150 ms: short tests
     b
 }

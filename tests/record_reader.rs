@@ -1,0 +1,131 @@
+//! The run-record reader: a written record reads back; each kind of damage is reported
+//! with the file, line and field; gaps are found and reported.
+
+use std::path::Path;
+
+use vibrotwin::bench::Recipe;
+use vibrotwin::record::run_toml::{Drive, RunInfo, RunToml, FORMAT};
+use vibrotwin::record::{read_run, RecordWriter};
+
+fn run_toml() -> RunToml {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let limits = vibrotwin::bench::Bench::load(&root.join("configs/devices/bench.toml"))
+        .expect("bench")
+        .config
+        .limits;
+    let r = Recipe::load(&root.join("configs/recipes/paper.toml"), &limits).expect("recipe");
+    RunToml {
+        format: FORMAT.into(),
+        run: RunInfo {
+            id: "t".into(),
+            notes: "a, \"quoted\" note".into(),
+        },
+        drive: Drive {
+            amplitude_mm: 0.3,
+            frequency_hz: 50.0,
+        },
+        trough: r.trough,
+        fill: r.fill,
+        silo: r.silo,
+    }
+}
+
+fn write_record(dir: &Path, skip: Option<std::ops::Range<u32>>) {
+    let (w, rec) = RecordWriter::create(dir, &run_toml()).expect("create");
+    let mut pushed = 1; // the event below
+    for i in 0..1000u32 {
+        if skip.as_ref().is_some_and(|s| s.contains(&i)) {
+            continue;
+        }
+        pushed += 1 + u64::from(i % 20 == 0);
+        let t = f64::from(i) * 1e-3;
+        rec.displacement(t, (t * 300.0).sin() * 0.3).expect("push");
+        if i % 20 == 0 {
+            rec.heap(t, t * 2.0).expect("push");
+        }
+    }
+    rec.event(0.5, "note", "commas, and \"quotes\" survive")
+        .expect("push");
+    drop(rec);
+    assert_eq!(
+        w.finish().expect("finish"),
+        pushed,
+        "every pushed item written"
+    );
+}
+
+#[test]
+fn written_record_reads_back_and_gaps_are_found() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let a = dir.path().join("a");
+    write_record(&a, None);
+    let r = read_run(&a).expect("valid");
+    assert_eq!(r.run, run_toml());
+    assert_eq!(r.displacement.len(), 1000);
+    assert_eq!(r.heap.len(), 50);
+    assert_eq!(r.events[0].detail, "commas, and \"quotes\" survive");
+    assert!(r.gaps.is_empty());
+
+    let b = dir.path().join("b");
+    write_record(&b, Some(400..420));
+    let r = read_run(&b).expect("valid, with a gap");
+    assert_eq!(r.gaps.len(), 1, "{:?}", r.gaps);
+    let g = &r.gaps[0];
+    assert_eq!(g.file, "displacement.csv");
+    assert_eq!(g.line, 402); // header on line 1, sample 420 is row 401 → line 402
+    assert!((g.from_s - 0.399).abs() < 1e-9 && (g.to_s - 0.420).abs() < 1e-9);
+    assert!(
+        RecordWriter::create(&b, &run_toml()).is_err(),
+        "an existing run is never overwritten"
+    );
+}
+
+fn damaged(file: &str, edit: impl Fn(&str) -> String) -> String {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path().join("r");
+    write_record(&d, None);
+    let p = d.join(file);
+    let text = std::fs::read_to_string(&p).expect("read");
+    std::fs::write(&p, edit(&text)).expect("write");
+    read_run(&d).expect_err("damaged").to_string()
+}
+
+#[test]
+fn damage_is_reported_with_file_line_and_field() {
+    let e = damaged("run.toml", |t| t.replace(FORMAT, "vibrotwin-run/2"));
+    assert!(
+        e.contains("run.toml") && e.contains("`format`") && e.contains("vibrotwin-run/2"),
+        "{e}"
+    );
+    let e = damaged("run.toml", |t| {
+        t.replace("diameter_mm = 3.0", "diameter = 3.0")
+    });
+    assert!(e.contains("run.toml") && e.contains("diameter"), "{e}");
+    let e = damaged("run.toml", |t| {
+        t.replace("tan_beta = 2.0", "tan_beta = 0.0")
+    });
+    assert!(e.contains("trough.tan_beta"), "{e}");
+    let e = damaged("displacement.csv", |t| t.replacen("t_s,x_mm", "t,x", 1));
+    assert!(
+        e.contains("displacement.csv:1") && e.contains("header"),
+        "{e}"
+    );
+    let e = damaged("displacement.csv", |t| {
+        let mut lines: Vec<String> = t.lines().map(String::from).collect();
+        lines[10] = "0.0090000,abc".into();
+        lines.join("\n") + "\n"
+    });
+    assert!(
+        e.contains("displacement.csv:11") && e.contains("`x_mm`") && e.contains("abc"),
+        "{e}"
+    );
+    let e = damaged("heap.csv", |t| {
+        let mut lines: Vec<String> = t.lines().map(String::from).collect();
+        lines.swap(5, 6);
+        lines.join("\n") + "\n"
+    });
+    assert!(
+        e.contains("heap.csv:7") && e.contains("`t_s`") && e.contains("does not increase"),
+        "{e}"
+    );
+}
