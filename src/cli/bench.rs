@@ -92,7 +92,7 @@ impl RunArgs {
             .enable_all()
             .build()?;
         rt.block_on(async move {
-            let _sim_dir;
+            let mut _sim_dir: Option<PathBuf> = None;
             let _sim;
             if self.simulate {
                 let dir = tempfile_dir()?;
@@ -105,7 +105,7 @@ impl RunArgs {
                     sim.gateway_path.display()
                 );
                 _sim = sim;
-                _sim_dir = dir;
+                _sim_dir = Some(dir);
             }
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();
@@ -116,7 +116,11 @@ impl RunArgs {
             });
             let (b, r, out) = (bench.clone(), recipe.clone(), self.out.clone());
             let task = tokio::spawn(async move { run_recipe(&b, &r, &out, stop).await });
-            match task.await {
+            let result = task.await;
+            if let Some(dir) = &_sim_dir {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+            match result {
                 Ok(Ok(runs)) => {
                     for s in runs {
                         let a = s
