@@ -3,7 +3,11 @@
 //! The engine lives in the `sim` crate and the sensor-gateway wire format in
 //! `firmware-protocol`; this crate joins them to files, serial ports and people.
 
+pub mod bench;
 pub mod cli;
 pub mod config;
+pub mod devices;
+pub mod record;
 pub mod runner;
+pub mod safety;
 pub mod scenario;

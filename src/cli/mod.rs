@@ -1,5 +1,7 @@
 //! Command-line interface: one file per subcommand, each a `clap::Args` struct with `run()`.
 
+pub mod bench;
+pub mod devices;
 pub mod sim;
 
 use clap::{Parser, Subcommand};
@@ -14,7 +16,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run a DEM simulation of the vibrating trough.
     Sim(sim::SimCmd),
+    /// Simulated bench devices.
+    Devices(devices::DevicesArgs),
+    /// Bench runs and run records.
+    Bench(bench::BenchArgs),
 }
 
 impl Cli {
@@ -22,6 +29,8 @@ impl Cli {
     pub fn run(self) -> anyhow::Result<()> {
         match self.command {
             Command::Sim(c) => c.run(),
+            Command::Devices(a) => a.run(),
+            Command::Bench(a) => a.run(),
         }
     }
 }
