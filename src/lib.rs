@@ -4,3 +4,6 @@
 //! `firmware-protocol`; this crate joins them to files, serial ports and people.
 
 pub mod cli;
+pub mod geometry;
+pub mod measures;
+pub mod output;

@@ -1,0 +1,1 @@
+//! Geometry input: trough surfaces read from STL files.

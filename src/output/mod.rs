@@ -1,0 +1,1 @@
+//! Output files for viewers: legacy VTK particles and surfaces.
