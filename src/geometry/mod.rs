@@ -1,1 +1,3 @@
 //! Geometry input: trough surfaces read from STL files.
+
+pub mod stl;
