@@ -1,1 +1,3 @@
 //! Output files for viewers: legacy VTK particles and surfaces.
+
+pub mod vtk;
