@@ -93,7 +93,7 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     let d = p.diameter_mm;
     positive(tr.length_mm, "trough.length_mm")?;
     positive(tr.width_mm, "trough.width_mm")?;
-    if !(tr.inclination_deg.abs() < 90.0) {
+    if tr.inclination_deg.is_nan() || tr.inclination_deg.abs() >= 90.0 {
         bail!(
             "trough.inclination_deg = {}: must lie in (-90, 90)",
             tr.inclination_deg

@@ -10,6 +10,7 @@ pub use record::Row;
 pub use summary::Summary;
 
 use crate::config::SimConfig;
+use crate::measures::coordination;
 use crate::scenario::Scenario;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -66,6 +67,10 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
     let started = Instant::now();
     let mut interrupted = false;
     rec.sample(&sc)?;
+    let mut cn_times: Vec<f64> = cfg.measures.coordination_times_s.clone();
+    cn_times.sort_by(f64::total_cmp);
+    let mut coordination = Vec::new();
+    let critical = cfg.measures.critical_distance_dp * sc.bead_diameter;
     while sc.sim.world().time + 0.5 * sc.sim.world().dt < total {
         if opts.stop.load(Ordering::Relaxed) {
             interrupted = true;
@@ -76,6 +81,11 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
         if t + 0.5 * sc.sim.world().dt >= next_record + every {
             next_record += every;
             rec.sample(&sc)?;
+            let t_vib = t - sc.vibration_start;
+            while cn_times.first().is_some_and(|&c| t_vib + 1e-9 >= c) {
+                cn_times.remove(0);
+                coordination.push(coordination_at(&sc, t_vib, critical));
+            }
             let wall = started.elapsed().as_secs_f64();
             bar.set_position((t * 1e3) as u64);
             bar.set_message(format!(
@@ -88,9 +98,23 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
     let rows = rec.finish()?;
-    let summary = summary::summarise(cfg, &sc, &rows, wall_s, interrupted);
+    let summary = summary::summarise(cfg, &sc, &rows, coordination, wall_s, interrupted);
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(opts.out.join("summary.json"), json)
         .with_context(|| format!("cannot write {}", opts.out.join("summary.json").display()))?;
     Ok(Outcome { summary, rows })
+}
+
+/// The coordination distribution of the beads still in the trough.
+fn coordination_at(sc: &Scenario, t_vib: f64, critical: f64) -> summary::Coordination {
+    let p = &sc.sim.world().particles;
+    let pos: Vec<[f64; 3]> = p.pos.iter().map(|v| [v.x, v.y, v.z]).collect();
+    let cn = coordination::coordination_numbers(&pos, critical);
+    summary::Coordination {
+        t_s: t_vib,
+        in_trough: p.len(),
+        cn50: coordination::cn50(&cn),
+        r_cn: coordination::r_cn_curve(&cn),
+        histogram: coordination::cn_histogram(&cn),
+    }
 }

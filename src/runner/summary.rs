@@ -1,7 +1,9 @@
-//! `summary.json`: the numbers of a run, from its time series.
+//! `summary.json`: the numbers of a run, from its time series (see `crate::measures` for
+//! the rules that pick the linear part of the discharge curve and the steady velocity).
 
 use super::record::Row;
 use crate::config::SimConfig;
+use crate::measures::{conveyance, rate};
 use crate::scenario::Scenario;
 use serde::Serialize;
 
@@ -11,15 +13,21 @@ pub struct Summary {
     pub interrupted: bool,
     pub n_total: usize,
     pub discharged_final: usize,
-    /// R_c,s of eq. (9) from the linear part of N_c(t); null if no linear part was found.
+    /// R_c,s of eq. (9) from the linear part of N_c(t); null if none was found.
     pub rc_per_s: Option<f64>,
     pub rc_fit: Option<FitSummary>,
-    /// Steady conveyance velocity v_cs of the selected set.
+    /// Why no R_c,s could be given, when it could not.
+    pub rc_note: Option<String>,
+    /// R_c of eq. (8) from the heap height in the silo.
+    pub rc_heap_per_s: Option<f64>,
+    /// Steady conveyance velocity v_cs of the selected set (median of v_c).
     pub vcs_mm_per_s: Option<f64>,
+    pub vcs_note: Option<String>,
     pub phi_a: f64,
     pub y_h: f64,
     pub y_a: f64,
     pub y_b: f64,
+    pub coordination: Vec<Coordination>,
     pub steps: u64,
     pub dt_s: f64,
     pub rayleigh_fraction: f64,
@@ -37,18 +45,63 @@ pub struct FitSummary {
     pub r: f64,
 }
 
+/// The coordination distribution at one vibration time (eq. 14).
+#[derive(Debug, Clone, Serialize)]
+pub struct Coordination {
+    pub t_s: f64,
+    pub in_trough: usize,
+    pub cn50: Option<f64>,
+    /// R_CN(n_p) for n_p = 0, 1, 2, ...
+    pub r_cn: Vec<f64>,
+    pub histogram: Vec<usize>,
+}
+
 pub fn summarise(
     cfg: &SimConfig,
     sc: &Scenario,
     rows: &[Row],
+    coordination: Vec<Coordination>,
     wall_s: f64,
     interrupted: bool,
 ) -> Summary {
     let w = sc.sim.world();
     let d_p = sc.bead_diameter;
-    let t = &sc.trough;
+    let tr = &sc.trough;
     let vib: Vec<&Row> = rows.iter().filter(|r| r.t_s >= 0.0).collect();
-    let (rc_per_s, rc_fit) = rate(&vib, sc.n_total);
+    let t: Vec<f64> = vib.iter().map(|r| r.t_s).collect();
+    let rule = rate::LinearRule::default();
+    let n_c: Vec<f64> = vib.iter().map(|r| r.discharged as f64).collect();
+    let (rc_per_s, rc_fit, rc_note) =
+        match rate::rate_from_count(&t, &n_c, sc.n_total as f64, &rule) {
+            Ok(f) => (
+                Some(f.rate),
+                Some(FitSummary {
+                    t_start_s: f.fit.t_start,
+                    t_end_s: f.fit.t_end,
+                    r: f.fit.r,
+                }),
+                None,
+            ),
+            Err(e) => (None, None, Some(e.to_string())),
+        };
+    let h: Vec<f64> = vib.iter().map(|r| r.heap_height_mm * 1e-3).collect();
+    let rc_heap_per_s = rate::rate_from_heap(
+        &t,
+        &h,
+        cfg.fill.bulk_volume_mm3 * 1e-9,
+        cfg.silo.diameter_mm * 1e-3,
+        &rule,
+    )
+    .ok()
+    .map(|f| f.rate);
+    let v: Vec<f64> = vib.iter().map(|r| r.set_mean_vx_mm_s * 1e-3).collect();
+    let (vcs_mm_per_s, vcs_note) = match conveyance::displacement(&t, &v)
+        .and_then(|d| conveyance::conveyance_velocity(&t, &d, cfg.drive.frequency_hz))
+        .and_then(|vc| conveyance::steady_velocity(&vc, None))
+    {
+        Ok(s) => (Some(s.v_cs * 1e3), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
     let steps = w.step;
     Summary {
         name: cfg.run.name.clone(),
@@ -57,11 +110,15 @@ pub fn summarise(
         discharged_final: w.removed_by(sc.discharge_sink),
         rc_per_s,
         rc_fit,
-        vcs_mm_per_s: None,
-        phi_a: t.phi_a(d_p),
-        y_h: t.asperity_height / d_p,
-        y_a: t.tan_alpha,
-        y_b: t.tan_beta,
+        rc_note,
+        rc_heap_per_s,
+        vcs_mm_per_s,
+        vcs_note,
+        phi_a: tr.phi_a(d_p),
+        y_h: tr.asperity_height / d_p,
+        y_a: tr.tan_alpha,
+        y_b: tr.tan_beta,
+        coordination,
         steps,
         dt_s: w.dt,
         rayleigh_fraction: sc.sim.time_step().fraction,
@@ -71,8 +128,4 @@ pub fn summarise(
         us_per_step: wall_s * 1e6 / (steps.max(1) as f64),
         threads: sc.sim.threads(),
     }
-}
-
-fn rate(_rows: &[&Row], _n_total: usize) -> (Option<f64>, Option<FitSummary>) {
-    (None, None)
 }
