@@ -10,6 +10,7 @@ pub mod devices;
 pub mod geometry;
 pub mod measures;
 pub mod output;
+pub mod perf;
 pub mod record;
 pub mod runner;
 pub mod safety;

@@ -44,7 +44,58 @@ fn optional(name: &str) -> Option<String> {
 
 /// Builds the simulation of a validated config.
 pub fn build(c: &SimConfig) -> Result<Scenario> {
+    let (mut b, glass) = builder(c)?;
     let d = c.particles.diameter_mm * MM;
+    let f = &c.fill;
+    let ry = f.region_y_mm.unwrap_or([0.0, c.trough.width_mm]);
+    let v = f.initial_velocity_mm_s;
+    b.insertion(InsertionSpec {
+        region_lo: Vec3::new(f.region_x_mm[0], ry[0], f.region_z_mm[0]) * MM,
+        region_hi: Vec3::new(f.region_x_mm[1], ry[1], f.region_z_mm[1]) * MM,
+        count: f.count,
+        rate: f.rate_per_s,
+        start: 0.0,
+        interval: f.batch_interval_s,
+        radius: 0.5 * d,
+        material: glass,
+        velocity: Vec3::new(v[0], v[1], v[2]) * MM,
+        seed: c.run.seed,
+        attempts: 10_000,
+    });
+    finish(c, b, f.count)
+}
+
+/// The trough geometry of a config, in SI units.
+pub fn trough_of(c: &SimConfig) -> Trough {
+    let tr = &c.trough;
+    Trough {
+        length: tr.length_mm * MM,
+        width: tr.width_mm * MM,
+        asperity_height: tr.h_mm(c.particles.diameter_mm) * MM,
+        tan_alpha: tr.tan_a(),
+        tan_beta: tr.tan_b(),
+        cover_height: tr.cover_height_mm * MM,
+    }
+}
+
+/// Builds the simulation from a builder that already has its beads (or their inserter).
+pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Scenario> {
+    let sim = b.build().context("building the simulation")?;
+    Ok(Scenario {
+        sim,
+        trough: trough_of(c),
+        vibration_start: c.time.generation_s,
+        end_time: c.time.generation_s + c.time.vibration_s,
+        n_total,
+        bead_diameter: c.particles.diameter_mm * MM,
+        discharge_sink: 0,
+        gravity: inclined_gravity(c.trough.inclination_deg),
+    })
+}
+
+/// Everything of the case but the beads: materials, model, trough, drive, sink, time
+/// step. Returns the builder and the beads' material.
+pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::MaterialId)> {
     let mut b = SimulationBuilder::new();
     let glass = b.material(Material::from_shear_modulus(
         c.particles.density_kg_m3,
@@ -99,15 +150,7 @@ pub fn build(c: &SimConfig) -> Result<Scenario> {
     )
     .context("drive")?;
     let body = b.body("trough", Box::new(drive));
-    let tr = &c.trough;
-    let trough = Trough {
-        length: tr.length_mm * MM,
-        width: tr.width_mm * MM,
-        asperity_height: tr.h_mm(c.particles.diameter_mm) * MM,
-        tan_alpha: tr.tan_a(),
-        tan_beta: tr.tan_b(),
-        cover_height: tr.cover_height_mm * MM,
-    };
+    let trough = trough_of(c);
     b.walls(trough.walls(resin, body).context("trough")?);
     b.sink(Sink {
         name: "discharge".into(),
@@ -116,37 +159,11 @@ pub fn build(c: &SimConfig) -> Result<Scenario> {
         beyond: trough.length,
     });
 
-    let f = &c.fill;
-    let ry = f.region_y_mm.unwrap_or([0.0, tr.width_mm]);
-    let v = f.initial_velocity_mm_s;
-    b.insertion(InsertionSpec {
-        region_lo: Vec3::new(f.region_x_mm[0], ry[0], f.region_z_mm[0]) * MM,
-        region_hi: Vec3::new(f.region_x_mm[1], ry[1], f.region_z_mm[1]) * MM,
-        count: f.count,
-        rate: f.rate_per_s,
-        start: 0.0,
-        interval: f.batch_interval_s,
-        radius: 0.5 * d,
-        material: glass,
-        velocity: Vec3::new(v[0], v[1], v[2]) * MM,
-        seed: c.run.seed,
-        attempts: 10_000,
-    });
     b.time_step(match (c.time.dt_s, c.time.rayleigh_fraction) {
         (Some(dt), _) => TimeStep::Fixed(dt),
         (None, Some(f)) => TimeStep::RayleighFraction(f),
         (None, None) => TimeStep::RayleighFraction(0.25),
     });
     b.threads(c.run.threads);
-    let sim = b.build().context("building the simulation")?;
-    Ok(Scenario {
-        sim,
-        trough,
-        vibration_start: start,
-        end_time: start + c.time.vibration_s,
-        n_total: f.count,
-        bead_diameter: d,
-        discharge_sink: 0,
-        gravity,
-    })
+    Ok((b, glass))
 }

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod devices;
+pub mod perf;
 pub mod sim;
 
 use clap::{Parser, Subcommand};
@@ -18,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Run a DEM simulation of the vibrating trough.
     Sim(sim::SimCmd),
+    /// Time the engine (µs per step, per stage) on packed vibrated beds.
+    Perf(perf::PerfCmd),
     /// Simulated bench devices.
     Devices(devices::DevicesArgs),
     /// Bench runs and run records.
@@ -29,6 +32,7 @@ impl Cli {
     pub fn run(self) -> anyhow::Result<()> {
         match self.command {
             Command::Sim(c) => c.run(),
+            Command::Perf(c) => c.run(),
             Command::Devices(a) => a.run(),
             Command::Bench(a) => a.run(),
         }

@@ -22,6 +22,19 @@ pub struct Sawtooth {
     teeth: usize,
     /// Polyline vertices (x, z).
     vertices: Vec<(f64, f64)>,
+    /// Per segment: unit direction (dx, dz), outward normal (nx, nz), length.
+    segs: Vec<Segment>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    x0: f64,
+    z0: f64,
+    dx: f64,
+    dz: f64,
+    nx: f64,
+    nz: f64,
+    len: f64,
 }
 
 impl Sawtooth {
@@ -59,7 +72,25 @@ impl Sawtooth {
         if length - end > 1e-12 * length {
             vertices.push((length, 0.0));
         }
+        let segs = vertices
+            .windows(2)
+            .map(|w| {
+                let ((x0, z0), (x1, z1)) = (w[0], w[1]);
+                let len = ((x1 - x0).powi(2) + (z1 - z0).powi(2)).sqrt();
+                let (dx, dz) = ((x1 - x0) / len, (z1 - z0) / len);
+                Segment {
+                    x0,
+                    z0,
+                    dx,
+                    dz,
+                    nx: -dz,
+                    nz: dx,
+                    len,
+                }
+            })
+            .collect();
         Ok(Sawtooth {
+            segs,
             height: h,
             rise,
             period,
@@ -99,64 +130,55 @@ impl Sawtooth {
         }
     }
 
-    fn segments(&self) -> usize {
-        self.vertices.len() - 1
-    }
-
     /// Whether vertex m is convex (a tooth tip or the open end's edge).
     fn convex(&self, m: usize) -> bool {
         (m % 2 == 1 && m < 2 * self.teeth) || (m + 1 == self.vertices.len() && m > 0)
     }
 
+    /// Feature ids: segment s is 2s; the vertex ending segment s is 2s + 1. So the loop
+    /// below produces hits already in increasing id.
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
-        let nseg = self.segments();
-        let lo = ((p.x - r) / self.period).floor();
-        let hi = ((p.x + r) / self.period).floor();
-        if hi < 0.0 || p.x - r > self.length {
+        // Most beads of a bed are wholly above the tooth tips: nothing to look at.
+        if p.z - r >= self.height || p.x + r <= 0.0 || p.x - r > self.length {
             return;
         }
-        let s_lo = (2.0 * lo.max(0.0)) as usize;
-        let s_hi = ((2.0 * hi + 1.0) as usize).min(nseg - 1);
+        let nseg = self.segs.len();
+        // Truncation equals floor here since the arguments are clamped to >= 0 first.
+        let lo = ((p.x - r).max(0.0) / self.period) as usize;
+        let hi = ((p.x + r).max(0.0) / self.period) as usize;
+        let s_lo = 2 * lo;
+        let s_hi = (2 * hi + 1).min(nseg - 1);
         if s_lo > s_hi {
             return;
         }
         let (px, pz) = (p.x, p.z);
         for s in s_lo..=s_hi {
-            let (x0, z0) = self.vertices[s];
-            let (x1, z1) = self.vertices[s + 1];
-            let (dx, dz) = (x1 - x0, z1 - z0);
-            let len2 = dx * dx + dz * dz;
-            let t = ((px - x0) * dx + (pz - z0) * dz) / len2;
-            if t > 0.0 && t < 1.0 {
-                let len = len2.sqrt();
-                let (nx, nz) = (-dz / len, dx / len);
-                let d = (px - x0) * nx + (pz - z0) * nz;
+            let g = &self.segs[s];
+            let (ex, ez) = (px - g.x0, pz - g.z0);
+            let along = ex * g.dx + ez * g.dz;
+            if along > 0.0 && along < g.len {
+                let d = ex * g.nx + ez * g.nz;
                 if d < r && d > -r {
                     out.push(WallHit {
                         feature: 2 * s as u32,
-                        normal: Vec3::new(-nx, 0.0, -nz),
+                        normal: Vec3::new(-g.nx, 0.0, -g.nz),
                         overlap: r - d,
                     });
                 }
-            }
-            // The vertex at the end of this segment, if convex and in its wedge.
-            let m = s + 1;
-            if self.convex(m) && t >= 1.0 {
-                let next_ok = if m < nseg {
-                    let (ax, az) = self.vertices[m];
-                    let (bx, bz) = self.vertices[m + 1];
-                    (px - ax) * (bx - ax) + (pz - az) * (bz - az) <= 0.0
-                } else {
-                    true
+            } else if along >= g.len && self.convex(s + 1) {
+                // The vertex ending this segment, touched from its own wedge only.
+                let next_ok = match self.segs.get(s + 1) {
+                    Some(n) => (px - n.x0) * n.dx + (pz - n.z0) * n.dz <= 0.0,
+                    None => true,
                 };
                 if next_ok {
-                    let (vx, vz) = self.vertices[m];
+                    let (vx, vz) = self.vertices[s + 1];
                     let (ex, ez) = (vx - px, vz - pz);
                     let dist2 = ex * ex + ez * ez;
                     if dist2 < r * r && dist2 > 0.0 {
                         let dist = dist2.sqrt();
                         out.push(WallHit {
-                            feature: 2 * m as u32 + 1,
+                            feature: 2 * s as u32 + 1,
                             normal: Vec3::new(ex / dist, 0.0, ez / dist),
                             overlap: r - dist,
                         });
@@ -164,7 +186,6 @@ impl Sawtooth {
                 }
             }
         }
-        out.sort_unstable_by_key(|h| h.feature);
     }
 }
 
@@ -211,7 +232,7 @@ mod tests {
         let mut out = Vec::new();
         s.hits(p, r, &mut out);
         assert_eq!(out.len(), 1, "{out:?}");
-        assert_eq!(out[0].feature, 3); // vertex 1
+        assert_eq!(out[0].feature, 1); // the tip ending segment 0
         assert!((out[0].normal - Vec3::new(0.0, 0.0, -1.0)).norm() < 1e-12);
     }
 
@@ -236,7 +257,7 @@ mod tests {
         // just past the end, slightly below the edge height: touches the edge vertex
         s.hits(Vec3::new(0.1 + 0.2e-3, 0.0, 0.05e-3), r, &mut out);
         assert_eq!(out.len(), 1, "{out:?}");
-        assert_eq!(out[0].feature, 2 * 200 + 1);
+        assert_eq!(out[0].feature, 2 * 199 + 1); // the edge ending the last segment
         out.clear();
         s.hits(Vec3::new(0.1 + 0.3e-3, 0.0, 0.0), r, &mut out);
         assert!(out.is_empty());

@@ -1,0 +1,117 @@
+//! The speed benchmark: the paper's trough, drive and contact set with a packed bed of N
+//! beads (a longer and wider trough for larger N), stepped for a fixed count and timed
+//! per pipeline stage. The bed starts as a touching simple-cubic stack above the teeth,
+//! about three contacts a bead like a settled fill, and is vibrated from the first step.
+
+use crate::config::SimConfig;
+use crate::scenario;
+use anyhow::{Context, Result};
+use serde::Serialize;
+use sim::particles::NewParticle;
+use sim::pipeline::Stage;
+use sim::Vec3;
+use std::time::Instant;
+
+/// One measured configuration.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measurement {
+    pub beads: usize,
+    pub threads: usize,
+    pub steps: u64,
+    pub contacts_pp: usize,
+    pub contacts_pw: usize,
+    pub us_per_step: f64,
+    pub particle_steps_per_s: f64,
+    /// (stage, microseconds per step)
+    pub stages: Vec<(String, f64)>,
+}
+
+/// The paper's case scaled to `beads`: trough length and width grow by sqrt(N / 1500).
+pub fn bed_config(paper: &SimConfig, beads: usize) -> SimConfig {
+    let mut c = paper.clone();
+    let k = (beads as f64 / 1500.0).sqrt().max(1.0);
+    c.trough.length_mm *= k;
+    c.trough.width_mm *= k;
+    c.time.generation_s = 1e-9;
+    c
+}
+
+/// Builds the bed: beads stacked touching in the middle fifth of the trough.
+pub fn build_bed(c: &SimConfig, beads: usize, threads: usize) -> Result<scenario::Scenario> {
+    let (mut b, glass) = scenario::builder(c)?;
+    let d = c.particles.diameter_mm * 1e-3;
+    let t = scenario::trough_of(c);
+    let nx = ((0.2 * t.length) / d).floor().max(1.0) as usize;
+    let ny = ((t.width - d) / d).floor().max(1.0) as usize;
+    // Neighbours overlap by 20 nm, about what a bead's weight presses out of a settled
+    // stack, so the contacts are there from the first step without a blast.
+    let a = d - 2e-8;
+    let x0 = 0.4 * t.length + 0.5 * d;
+    let z0 = t.asperity_height + 0.5 * d - 2e-8;
+    let mut n = 0usize;
+    'fill: for iz in 0.. {
+        for iy in 0..ny {
+            for ix in 0..nx {
+                if n == beads {
+                    break 'fill;
+                }
+                let z = z0 + iz as f64 * a;
+                if z + 0.5 * d > t.cover_height {
+                    anyhow::bail!("{beads} beads do not fit under the cover of the bench trough");
+                }
+                b.particle(NewParticle {
+                    pos: Vec3::new(x0 + ix as f64 * a, 0.5 * d + 1e-7 + iy as f64 * a, z),
+                    vel: Vec3::zeros(),
+                    omega: Vec3::zeros(),
+                    radius: 0.5 * d,
+                    material: glass,
+                });
+                n += 1;
+            }
+        }
+    }
+    b.threads(threads);
+    scenario::finish(c, b, beads)
+}
+
+/// Steps a bed `warmup` then `steps` times and reports the timed part.
+pub fn measure(
+    c: &SimConfig,
+    beads: usize,
+    threads: usize,
+    warmup: u64,
+    steps: u64,
+) -> Result<Measurement> {
+    let mut sc = build_bed(c, beads, threads)?;
+    sc.sim.run_steps(warmup).context("warm-up")?;
+    sc.sim.reset_timers();
+    let t0 = Instant::now();
+    sc.sim.run_steps(steps).context("timed steps")?;
+    let wall = t0.elapsed().as_secs_f64();
+    let (pp, pw) = sc.sim.contact_counts();
+    let timers = sc.sim.timers();
+    let per = |s: Stage| timers.get(s).as_secs_f64() * 1e6 / steps as f64;
+    let stages = vec![
+        ("neighbour search".to_string(), per(Stage::NeighborSearch)),
+        ("pair contacts".to_string(), per(Stage::PairContacts)),
+        ("wall contacts".to_string(), per(Stage::WallContacts)),
+        (
+            "integration".to_string(),
+            per(Stage::IntegrateFirst) + per(Stage::IntegrateSecond) + per(Stage::BodyForces),
+        ),
+        (
+            "other (exchange, wall motion, observers)".to_string(),
+            per(Stage::Exchange) + per(Stage::WallMotion) + per(Stage::Observers),
+        ),
+    ];
+    Ok(Measurement {
+        beads,
+        threads,
+        steps,
+        contacts_pp: pp,
+        contacts_pw: pw,
+        us_per_step: wall * 1e6 / steps as f64,
+        particle_steps_per_s: beads as f64 * steps as f64 / wall,
+        stages,
+    })
+}
