@@ -79,7 +79,7 @@ def main():
                 "| inner s (Loop time / summary wall_s) | LIGGGHTS/vibrotwin (us/step) |\n")
         f.write("|---|---:|---:|---:|---:|---:|\n")
         for label, wall, steps, us, inner, ratio in rows:
-            f.write(f"| {label} | {wall:.1f} | {steps} | {us:.2f} | {inner} | {ratio or '-'} |\n")
+            f.write(f"| {label} | {wall:.2f} | {steps} | {us:.2f} | {inner} | {ratio or '-'} |\n")
         for n in a.note:
             f.write(f"\n{n}\n")
     sys.stdout.write(open(a.out).read())
