@@ -56,7 +56,7 @@ cd "$OUT_DIR"
 chmod u+w in.* make_trough_stl.py
 python3 make_trough_stl.py mini.stl 0.3e-3 0.35294117647 2.0 "${VAL[L]}" "${VAL[W]}" 6e-3
 
-echo "$("$LIGGGHTS" -h 2>/dev/null | sed -n 1p || true)"
+echo "$("$LIGGGHTS" -log none -h 2>/dev/null | sed -n 1p || true)"
 echo "running in $(pwd): $LIGGGHTS -in in.mini -log none ${ARGS[*]}"
 TIMER=()
 [[ -x /usr/bin/time ]] && TIMER=(/usr/bin/time -v -o time.txt)

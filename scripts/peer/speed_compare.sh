@@ -94,7 +94,7 @@ done
 # --- table ------------------------------------------------------------------------------
 MACHINE="- machine: $(nproc) cores, $(lscpu | grep 'Model name' | sed 's/Model name:\s*//')
 - date: $(date -u '+%Y-%m-%d %H:%M:%S UTC'); load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)
-- $("$LIGGGHTS" -h 2>/dev/null | sed -n 1p || true); vibrotwin $(cd "$ROOT" && git rev-parse --short HEAD 2>/dev/null || echo '?')"
+- $("$LIGGGHTS" -log none -h 2>/dev/null | sed -n 1p || true); vibrotwin $(cd "$ROOT" && git rev-parse --short HEAD 2>/dev/null || echo '?')"
 NOTES=(--note "LIGGGHTS: in.generate $LG_GEN s + in.vibrate $LG_VIB s (gen_steps $GEN_STEPS, vib_steps $VIB_STEPS). vibrotwin: --vibration-s $VT_VIBRATION_S $VT_EXTRA.")
 ((SMOKE)) && NOTES+=(--note "SMOKE RUN: plumbing check only, not a benchmark.")
 python3 "$HERE/speed_table.py" "$OUT_DIR/speed.md" \
