@@ -4,7 +4,7 @@
 //! is a linear merge: no hashing, no allocation once warm.
 
 /// History of the pairs of the Verlet list, `stride` f64 per pair.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairHistory {
     pub stride: usize,
     pub data: Vec<f64>,
@@ -72,7 +72,9 @@ pub fn remap_pairs(pairs: &mut Vec<[u32; 2]>, hist: &mut PairHistory, map: &[u32
 }
 
 /// Identity of a wall contact.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct WallKey {
     pub particle: u32,
     pub wall: u32,
@@ -80,7 +82,7 @@ pub struct WallKey {
 }
 
 /// History of the wall contacts of the last step, sorted by key.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct WallHistory {
     pub stride: usize,
     pub keys: Vec<WallKey>,

@@ -9,7 +9,7 @@ use crate::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InsertionSpec {
     /// Corners of the region (the centres keep a radius inside it).
     pub region_lo: Vec3,
@@ -54,7 +54,7 @@ impl InsertionSpec {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Inserter {
     pub spec: InsertionSpec,
     rng: Pcg64,
@@ -62,6 +62,7 @@ pub struct Inserter {
     batch: u64,
     /// Particles that found no free place in their batch (they were retried later).
     pub deferred: usize,
+    #[serde(skip)]
     near: Vec<(Vec3, f64)>,
 }
 

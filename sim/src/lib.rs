@@ -6,6 +6,7 @@
 //! into the types here. Start with [`SimulationBuilder`].
 
 pub mod builder;
+pub mod checkpoint;
 pub mod contact;
 pub mod error;
 pub mod gather;

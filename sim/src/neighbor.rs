@@ -7,7 +7,7 @@
 
 use crate::Vec3;
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct NeighborList {
     pub skin: f64,
     pub pairs: Vec<[u32; 2]>,
@@ -15,9 +15,13 @@ pub struct NeighborList {
     pub builds: u64,
     ref_pos: Vec<Vec3>,
     forced: bool,
+    #[serde(skip)]
     cell_of: Vec<u32>,
+    #[serde(skip)]
     cell_start: Vec<u32>,
+    #[serde(skip)]
     sorted: Vec<u32>,
+    #[serde(skip)]
     row: Vec<u32>,
 }
 

@@ -6,7 +6,7 @@ use crate::Vec3;
 
 /// All particles of a simulation. Index `i` addresses the same particle in every array;
 /// `id` is the stable identity that survives removal and reordering.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub id: Vec<u64>,
     pub pos: Vec<Vec3>,

@@ -3,6 +3,7 @@
 //! exchange -> integrate (first half) -> wall motion -> neighbour search -> pair contacts
 //! -> wall contacts -> body forces -> integrate (second half) -> observers.
 
+use crate::checkpoint::State;
 use crate::contact::ContactModel;
 use crate::error::SimError;
 use crate::gather::{self, Scratch};
@@ -83,6 +84,48 @@ impl Simulation {
 
     pub(crate) fn set_batch(&mut self, batch: usize) {
         self.scratch.batch = batch;
+    }
+
+    /// The complete dynamic state, for a checkpoint.
+    pub fn save_state(&self) -> State {
+        State {
+            particles: self.world.particles.clone(),
+            removed: self.world.removed.clone(),
+            time: self.world.time,
+            step: self.world.step,
+            next_id: self.world.next_id,
+            dt: self.world.dt,
+            bodies: self.world.bodies.iter().map(|b| (b.disp, b.vel)).collect(),
+            neighbors: self.neighbors.clone(),
+            pair_history: self.pair_hist.clone(),
+            wall_history: self.wall_hist.clone(),
+            inserters: self.inserters.clone(),
+        }
+    }
+
+    /// Restores a state saved from a simulation built from the same set-up; the run then
+    /// continues bit for bit as if it had never stopped.
+    pub fn restore_state(&mut self, s: State) -> Result<(), SimError> {
+        s.check_fits(
+            self.world.dt,
+            self.world.bodies.len(),
+            &self.inserters,
+            self.model.history_len(),
+        )?;
+        self.world.particles = s.particles;
+        self.world.removed = s.removed;
+        self.world.time = s.time;
+        self.world.step = s.step;
+        self.world.next_id = s.next_id;
+        for (b, (d, v)) in self.world.bodies.iter_mut().zip(s.bodies) {
+            b.disp = d;
+            b.vel = v;
+        }
+        self.neighbors = s.neighbors;
+        self.pair_hist = s.pair_history;
+        self.wall_hist = s.wall_history;
+        self.inserters = s.inserters;
+        Ok(())
     }
 
     pub fn world(&self) -> &World {

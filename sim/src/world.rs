@@ -28,7 +28,7 @@ pub struct Sink {
 }
 
 /// A particle a sink took out.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Removal {
     pub id: u64,
     pub time: f64,

@@ -111,3 +111,33 @@ fn time_step_above_rayleigh_is_refused_clearly() {
     );
     assert!(msg.contains("1.000e-3 s"), "names the step: {msg}");
 }
+
+#[test]
+fn checkpoint_restart_is_bitwise_identical() {
+    // 20k steps straight, against 12k steps, a checkpoint through bytes, a fresh
+    // simulation from the same set-up, and 8k more steps. The split falls mid-pour.
+    let mut straight = trough_case(1, 5);
+    straight.run_steps(20_000).expect("stable");
+
+    let mut first = trough_case(1, 5);
+    first.run_steps(12_000).expect("stable");
+    let bytes = bincode::serialize(&first.save_state()).expect("serialises");
+    drop(first);
+    let state = bincode::deserialize(&bytes).expect("deserialises");
+    let mut resumed = trough_case(2, 5);
+    resumed.restore_state(state).expect("fits");
+    resumed.run_steps(8_000).expect("stable");
+    assert_eq!(resumed.world().step, 20_000);
+    assert_eq!(state_bits(&straight), state_bits(&resumed));
+    assert_eq!(straight.world().removed, resumed.world().removed);
+}
+
+#[test]
+fn checkpoint_of_another_set_up_is_refused() {
+    let mut a = trough_case(1, 5);
+    a.run_steps(10).expect("stable");
+    let state = a.save_state();
+    let mut other = trough_case(1, 6); // another fill seed: another fill
+    let err = other.restore_state(state).expect_err("different fill");
+    assert!(err.to_string().contains("checkpoint"), "{err}");
+}

@@ -29,10 +29,46 @@ pub struct SimCmd {
     /// No progress bar (e.g. in CI logs).
     #[arg(long)]
     pub quiet: bool,
+    /// Write DIR/checkpoint.bin every this many simulated seconds (a stop always writes
+    /// one).
+    #[arg(long, value_name = "SECONDS")]
+    pub checkpoint_every_s: Option<f64>,
+    /// Stop, with a checkpoint, when the simulated time reaches this.
+    #[arg(long, value_name = "SECONDS")]
+    pub stop_at_s: Option<f64>,
+    /// Resume the run in --out from its checkpoint (bitwise as if never stopped).
+    #[arg(long, conflicts_with_all = ["config", "set", "vibration_s", "threads"])]
+    pub resume: bool,
 }
 
 impl SimCmd {
     pub fn run(self) -> Result<()> {
+        for (v, name) in [
+            (self.checkpoint_every_s, "--checkpoint-every-s"),
+            (self.stop_at_s, "--stop-at-s"),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v.is_finite()) {
+                    anyhow::bail!("{name} {v}: must be a positive number of seconds");
+                }
+            }
+        }
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+        let opts = RunOptions {
+            out: self.out.clone(),
+            progress: !self.quiet,
+            stop,
+            checkpoint_every_s: self.checkpoint_every_s,
+            stop_at_s: self.stop_at_s,
+        };
+        if self.resume {
+            eprintln!("resuming {}", self.out.display());
+            let outcome = runner::resume(&opts)?;
+            return report(&outcome.summary, &self.out);
+        }
         let mut overrides = self.set.clone();
         if let Some(v) = self.vibration_s {
             overrides.push(format!("time.vibration_s={v}"));
@@ -45,15 +81,6 @@ impl SimCmd {
             None => config::from_str(config::EMBEDDED_MINI, "embedded mini.toml", &overrides)?,
         };
         let sc = scenario::build(&cfg)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
-        let opts = RunOptions {
-            out: self.out.clone(),
-            progress: !self.quiet,
-            stop,
-        };
         eprintln!(
             "{}: {} beads, dt {:.3e} s ({:.0} % of Rayleigh), {} threads, {:.2} s to simulate",
             cfg.run.name,
@@ -64,9 +91,18 @@ impl SimCmd {
             sc.end_time
         );
         let outcome = runner::run(&cfg, sc, &opts)?;
-        let s = &outcome.summary;
+        report(&outcome.summary, &self.out)
+    }
+}
+
+fn report(s: &runner::Summary, out: &std::path::Path) -> Result<()> {
+    {
         if s.interrupted {
-            eprintln!("interrupted: what was simulated so far is kept");
+            eprintln!(
+                "stopped: what was simulated so far is kept; continue with \
+                 `vibrotwin sim --resume --out {}`",
+                out.display()
+            );
         }
         println!(
             "discharged {} of {} | R_c,s {} | v_cs {} | phi_a {:.2} | {} steps in {:.1} s ({:.1} us/step, real-time factor {:.4})",
@@ -80,7 +116,7 @@ impl SimCmd {
             s.us_per_step,
             s.real_time_factor
         );
-        println!("wrote {}", self.out.display());
+        println!("wrote {}", out.display());
         Ok(())
     }
 }

@@ -3,6 +3,7 @@
 //! what it wrote), takes the coordination distributions at the chosen times, and writes
 //! `summary.json`. Ctrl-C stops at the next step and keeps everything written.
 
+mod checkpoint;
 mod record;
 mod summary;
 
@@ -26,6 +27,10 @@ pub struct RunOptions {
     pub progress: bool,
     /// Set from outside (Ctrl-C) to stop cleanly.
     pub stop: Arc<AtomicBool>,
+    /// Write `checkpoint.bin` every this many simulated seconds (and always on a stop).
+    pub checkpoint_every_s: Option<f64>,
+    /// Stop (with a checkpoint) when the simulated time reaches this.
+    pub stop_at_s: Option<f64>,
 }
 
 /// What a run produced.
@@ -35,15 +40,66 @@ pub struct Outcome {
     pub rows: Vec<Row>,
 }
 
-/// Runs the scenario and writes its outputs under `opts.out`.
-pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
+/// Where the runner is, beside the engine's own state; saved in checkpoints.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub(crate) struct Progress {
+    pub next_record: f64,
+    pub cn_times: Vec<f64>,
+    pub coordination: Vec<summary::Coordination>,
+    /// Wall time spent before this process (resumed runs).
+    pub wall_before_s: f64,
+    pub set: Option<Vec<u64>>,
+    pub rows_written: usize,
+}
+
+/// Runs the scenario from its start and writes its outputs under `opts.out`.
+pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let effective = toml::to_string(cfg).context("serialising the effective config")?;
-    std::fs::write(opts.out.join("config.toml"), effective)
+    std::fs::write(opts.out.join("config.toml"), &effective)
         .with_context(|| format!("cannot write {}", opts.out.join("config.toml").display()))?;
     let mut rec = record::Recorder::create(&opts.out.join("timeseries.csv"), cfg, &sc)?;
+    rec.sample(&sc)?;
+    let mut cn_times: Vec<f64> = cfg.measures.coordination_times_s.clone();
+    cn_times.sort_by(f64::total_cmp);
+    let progress = Progress {
+        next_record: 0.0,
+        cn_times,
+        coordination: Vec::new(),
+        wall_before_s: 0.0,
+        set: None,
+        rows_written: 0,
+    };
+    drive(cfg, &effective, sc, rec, progress, opts)
+}
 
+/// Resumes the run whose output folder is `opts.out` from its `checkpoint.bin`.
+pub fn resume(opts: &RunOptions) -> Result<Outcome> {
+    let ck = checkpoint::load(&opts.out)?;
+    let cfg = crate::config::from_str(&ck.config_toml, "the checkpoint's config", &[])?;
+    let mut sc = crate::scenario::build(&cfg)?;
+    sc.sim
+        .restore_state(ck.engine)
+        .context("restoring the checkpoint")?;
+    let rec = record::Recorder::resume(
+        &opts.out.join("timeseries.csv"),
+        &cfg,
+        &sc,
+        ck.progress.rows_written,
+        ck.progress.set.clone(),
+    )?;
+    drive(&cfg, &ck.config_toml, sc, rec, ck.progress, opts)
+}
+
+fn drive(
+    cfg: &SimConfig,
+    config_toml: &str,
+    mut sc: Scenario,
+    mut rec: record::Recorder,
+    mut pg: Progress,
+    opts: &RunOptions,
+) -> Result<Outcome> {
     let step_info = sc.sim.time_step();
     if step_info.warn {
         tracing::warn!(
@@ -63,28 +119,40 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
         ProgressBar::hidden()
     };
     let every = cfg.time.record_every_s;
-    let mut next_record = 0.0;
     let started = Instant::now();
     let mut interrupted = false;
-    rec.sample(&sc)?;
-    let mut cn_times: Vec<f64> = cfg.measures.coordination_times_s.clone();
-    cn_times.sort_by(f64::total_cmp);
-    let mut coordination = Vec::new();
     let critical = cfg.measures.critical_distance_dp * sc.bead_diameter;
+    let mut next_checkpoint = opts
+        .checkpoint_every_s
+        .map(|e| (sc.sim.world().time / e).floor() * e + e);
+    let save = |sc: &Scenario, pg: &mut Progress, rec: &mut record::Recorder| -> Result<()> {
+        rec.flush()?;
+        pg.rows_written = rec.rows().len();
+        pg.set = rec.set_ids();
+        let mut p = pg.clone();
+        p.wall_before_s += started.elapsed().as_secs_f64();
+        checkpoint::save(&opts.out, config_toml, sc.sim.save_state(), p)
+    };
     while sc.sim.world().time + 0.5 * sc.sim.world().dt < total {
-        if opts.stop.load(Ordering::Relaxed) {
+        let now = sc.sim.world().time;
+        if opts.stop.load(Ordering::Relaxed)
+            || opts
+                .stop_at_s
+                .is_some_and(|s| now + 0.5 * sc.sim.world().dt >= s)
+        {
             interrupted = true;
+            save(&sc, &mut pg, &mut rec)?;
             break;
         }
         sc.sim.step().context("simulation step")?;
         let t = sc.sim.world().time;
-        if t + 0.5 * sc.sim.world().dt >= next_record + every {
-            next_record += every;
+        if t + 0.5 * sc.sim.world().dt >= pg.next_record + every {
+            pg.next_record += every;
             rec.sample(&sc)?;
             let t_vib = t - sc.vibration_start;
-            while cn_times.first().is_some_and(|&c| t_vib + 1e-9 >= c) {
-                cn_times.remove(0);
-                coordination.push(coordination_at(&sc, t_vib, critical));
+            while pg.cn_times.first().is_some_and(|&c| t_vib + 1e-9 >= c) {
+                pg.cn_times.remove(0);
+                pg.coordination.push(coordination_at(&sc, t_vib, critical));
             }
             let wall = started.elapsed().as_secs_f64();
             bar.set_position((t * 1e3) as u64);
@@ -94,11 +162,17 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
                 sc.sim.world().removed_by(sc.discharge_sink)
             ));
         }
+        if let (Some(next), Some(e)) = (next_checkpoint, opts.checkpoint_every_s) {
+            if t + 0.5 * sc.sim.world().dt >= next {
+                save(&sc, &mut pg, &mut rec)?;
+                next_checkpoint = Some(next + e);
+            }
+        }
     }
     bar.finish_and_clear();
-    let wall_s = started.elapsed().as_secs_f64();
+    let wall_s = pg.wall_before_s + started.elapsed().as_secs_f64();
     let rows = rec.finish()?;
-    let summary = summary::summarise(cfg, &sc, &rows, coordination, wall_s, interrupted);
+    let summary = summary::summarise(cfg, &sc, &rows, pg.coordination, wall_s, interrupted);
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(opts.out.join("summary.json"), json)
         .with_context(|| format!("cannot write {}", opts.out.join("summary.json").display()))?;

@@ -9,7 +9,7 @@ use std::path::Path;
 
 /// One sample of the measures. Times are from the start of the drive (negative while
 /// filling); lengths in mm, as the column names say.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Row {
     pub t_s: f64,
     pub discharged: usize,
@@ -48,6 +48,57 @@ impl Recorder {
             heap_per_bead_mm: cfg.fill.bulk_volume_mm3 / sc.n_total as f64 / area,
             unflushed: 0,
         })
+    }
+
+    /// Reopens the time series of a run being resumed: keeps its first `rows` rows (those
+    /// the checkpoint covers) and drops any written after it.
+    pub fn resume(
+        path: &Path,
+        cfg: &SimConfig,
+        sc: &Scenario,
+        rows: usize,
+        set: Option<Vec<u64>>,
+    ) -> Result<Self> {
+        let mut reader = csv::Reader::from_path(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let mut kept = Vec::with_capacity(rows);
+        for (k, r) in reader.deserialize::<Row>().take(rows).enumerate() {
+            kept.push(r.with_context(|| format!("{}: row {}", path.display(), k + 2))?);
+        }
+        if kept.len() < rows {
+            anyhow::bail!(
+                "{} holds {} rows, fewer than the {rows} the checkpoint covers",
+                path.display(),
+                kept.len()
+            );
+        }
+        let mut me = Self::create(path, cfg, sc)?;
+        for r in &kept {
+            me.writer.serialize(r).context("rewriting timeseries.csv")?;
+        }
+        me.writer.flush().context("flushing timeseries.csv")?;
+        me.rows = kept;
+        me.set = set.map(|v| v.into_iter().collect());
+        Ok(me)
+    }
+
+    pub fn rows(&self) -> &[Row] {
+        &self.rows
+    }
+
+    /// The selected set, sorted, once it has been chosen.
+    pub fn set_ids(&self) -> Option<Vec<u64>> {
+        self.set.as_ref().map(|s| {
+            let mut v: Vec<u64> = s.iter().copied().collect();
+            v.sort_unstable();
+            v
+        })
+    }
+
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.flush().context("flushing timeseries.csv")?;
+        self.unflushed = 0;
+        Ok(())
     }
 
     pub fn sample(&mut self, sc: &Scenario) -> Result<()> {

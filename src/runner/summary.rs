@@ -46,7 +46,7 @@ pub struct FitSummary {
 }
 
 /// The coordination distribution at one vibration time (eq. 14).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Coordination {
     pub t_s: f64,
     pub in_trough: usize,

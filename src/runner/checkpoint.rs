@@ -1,0 +1,58 @@
+//! `checkpoint.bin` in a run's output folder: the engine's state, where the runner is,
+//! and the effective config it was built from. Written to a temporary file and renamed,
+//! so a crash while writing leaves the previous checkpoint intact.
+
+use super::Progress;
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+const FORMAT: &str = "vibrotwin-checkpoint/1";
+
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) struct RunCheckpoint {
+    pub format: String,
+    pub config_toml: String,
+    pub engine: sim::checkpoint::State,
+    pub progress: Progress,
+}
+
+pub(crate) fn save(
+    dir: &Path,
+    config_toml: &str,
+    engine: sim::checkpoint::State,
+    progress: Progress,
+) -> Result<()> {
+    let ck = RunCheckpoint {
+        format: FORMAT.into(),
+        config_toml: config_toml.into(),
+        engine,
+        progress,
+    };
+    let bytes = bincode::serialize(&ck).context("serialising the checkpoint")?;
+    let tmp = dir.join("checkpoint.bin.tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    let path = dir.join("checkpoint.bin");
+    std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+pub(crate) fn load(dir: &Path) -> Result<RunCheckpoint> {
+    let path = dir.join("checkpoint.bin");
+    let bytes = std::fs::read(&path).with_context(|| {
+        format!(
+            "cannot read {} (was the run started with --checkpoint-every-s, or stopped?)",
+            path.display()
+        )
+    })?;
+    let ck: RunCheckpoint = bincode::deserialize(&bytes)
+        .with_context(|| format!("{}: not a vibrotwin checkpoint, or damaged", path.display()))?;
+    if ck.format != FORMAT {
+        bail!(
+            "{}: format '{}', expected '{FORMAT}'",
+            path.display(),
+            ck.format
+        );
+    }
+    Ok(ck)
+}

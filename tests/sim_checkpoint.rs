@@ -1,0 +1,75 @@
+//! A run stopped with a checkpoint and resumed writes exactly the time series of a run
+//! that never stopped (the scenario issue's checkpoint/restart requirement).
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use vibrotwin::runner::{self, RunOptions};
+
+fn tiny() -> vibrotwin::config::SimConfig {
+    let o: Vec<String> = [
+        "fill.count=40",
+        "fill.rate_per_s=2000",
+        "fill.batch_interval_s=0.002",
+        "time.generation_s=0.04",
+        "time.vibration_s=0.03",
+        "run.threads=1",
+        "measures.coordination_times_s=[0.01]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    vibrotwin::config::from_str(vibrotwin::config::EMBEDDED_MINI, "mini", &o).expect("valid")
+}
+
+fn opts(dir: &std::path::Path, stop_at: Option<f64>) -> RunOptions {
+    RunOptions {
+        out: dir.to_path_buf(),
+        progress: false,
+        stop: Arc::new(AtomicBool::new(false)),
+        checkpoint_every_s: Some(0.01),
+        stop_at_s: stop_at,
+    }
+}
+
+#[test]
+fn stopped_and_resumed_run_matches_the_straight_one() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (a, b) = (tmp.path().join("straight"), tmp.path().join("stopped"));
+    let cfg = tiny();
+    let straight = runner::run(
+        &cfg,
+        vibrotwin::scenario::build(&cfg).expect("builds"),
+        &opts(&a, None),
+    )
+    .expect("runs");
+    assert!(!straight.summary.interrupted);
+
+    // stop mid-drive (the drive starts at 0.04 s), then resume in a fresh process state
+    let first = runner::run(
+        &cfg,
+        vibrotwin::scenario::build(&cfg).expect("builds"),
+        &opts(&b, Some(0.055)),
+    )
+    .expect("runs");
+    assert!(first.summary.interrupted);
+    assert!(b.join("checkpoint.bin").exists());
+    let resumed = runner::resume(&opts(&b, None)).expect("resumes");
+    assert!(!resumed.summary.interrupted);
+
+    let ta = std::fs::read_to_string(a.join("timeseries.csv")).expect("a");
+    let tb = std::fs::read_to_string(b.join("timeseries.csv")).expect("b");
+    assert!(ta.lines().count() > 60, "a real series");
+    assert_eq!(ta, tb, "resumed time series differs from the straight run");
+    assert_eq!(straight.summary.steps, resumed.summary.steps);
+    assert_eq!(
+        straight.summary.coordination.len(),
+        resumed.summary.coordination.len()
+    );
+}
+
+#[test]
+fn resume_without_checkpoint_says_why() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let err = runner::resume(&opts(tmp.path(), None)).expect_err("nothing to resume");
+    assert!(format!("{err:#}").contains("checkpoint.bin"), "{err:#}");
+}
