@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand, each a `clap::Args` struct with `run()`.
 
 pub mod bench;
+pub mod compare;
 pub mod devices;
 pub mod perf;
 pub mod sim;
@@ -19,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Run a DEM simulation of the vibrating trough.
     Sim(sim::SimCmd),
+    /// Compare a run's discharge curve with a reference (the peer code's).
+    Compare(compare::CompareCmd),
     /// Time the engine (µs per step, per stage) on packed vibrated beds.
     Perf(perf::PerfCmd),
     /// Simulated bench devices.
@@ -33,6 +36,7 @@ impl Cli {
         match self.command {
             Command::Sim(c) => c.run(),
             Command::Perf(c) => c.run(),
+            Command::Compare(c) => c.run(),
             Command::Devices(a) => a.run(),
             Command::Bench(a) => a.run(),
         }
