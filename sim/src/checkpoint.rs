@@ -79,8 +79,8 @@ impl State {
             return Err(bad("has particle arrays of unequal length"));
         }
         if self.pair_history.touching.len() != self.neighbors.pairs.len()
-            || self.pair_history.data.len() != self.neighbors.pairs.len() * stride
-            || self.wall_history.data.len() != self.wall_history.keys.len() * stride
+            || self.pair_history.data.len() != self.neighbors.pairs.len()
+            || self.wall_history.data.len() != self.wall_history.keys.len()
         {
             return Err(bad("has contact history that does not match its lists"));
         }

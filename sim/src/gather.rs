@@ -4,7 +4,7 @@
 //! history back, and sum the forces onto particles in a fixed order.
 
 use crate::contact::{Contact, ContactModel, PartContext, MAX_HISTORY};
-use crate::history::{PairHistory, WallCursor, WallHistory, WallKey};
+use crate::history::{History, PairHistory, WallCursor, WallHistory, WallKey};
 use crate::wall::WallHit;
 use crate::world::World;
 use crate::Vec3;
@@ -54,10 +54,46 @@ pub fn clear_forces(world: &mut World) {
     p.spin_resist.iter_mut().for_each(|f| *f = 0.0);
 }
 
-fn note_overlap(s: &mut Scratch, overlap: f64, r: f64, id: u64) {
-    let f = overlap / r;
-    if f > s.worst_overlap.0 {
-        s.worst_overlap = (f, id);
+/// A contact with its geometry and motion set and every output zeroed.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn fresh(
+    i: u32,
+    j: u32,
+    is_wall: bool,
+    pair: u32,
+    n: Vec3,
+    overlap: f64,
+    r_eff: f64,
+    m_eff: f64,
+    r_i: f64,
+    r_j: f64,
+    vrel: Vec3,
+    history: History,
+) -> Contact {
+    let vn = vrel.dot(&n);
+    Contact {
+        i,
+        j,
+        is_wall,
+        pair,
+        n,
+        overlap,
+        r_eff,
+        m_eff,
+        r_i,
+        r_j,
+        vn,
+        vt: vrel - n * vn,
+        fn_total: 0.0,
+        fn_elastic: 0.0,
+        sqrt_rd: 0.0,
+        ft: Vec3::zeros(),
+        torque_i: Vec3::zeros(),
+        torque_j: Vec3::zeros(),
+        spin_resist_i: 0.0,
+        spin_resist_j: 0.0,
+        history,
     }
 }
 
@@ -70,42 +106,41 @@ pub fn pair_contacts(
     s: &mut Scratch,
     pool: &rayon::ThreadPool,
 ) {
-    let stride = hist.stride;
     s.contacts.clear();
     s.slots.clear();
     let p = &world.particles;
     let table = &world.materials;
+    let (pos, vel, omega, radius, mass) = (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass);
     for (k, &[i, j]) in pairs.iter().enumerate() {
         let (iu, ju) = (i as usize, j as usize);
-        let d = p.pos[ju] - p.pos[iu];
-        let (ri, rj) = (p.radius[iu], p.radius[ju]);
+        let d = pos[ju] - pos[iu];
+        let (ri, rj) = (radius[iu], radius[ju]);
         let rs = ri + rj;
         let dist2 = d.norm_squared();
         if dist2 < rs * rs && dist2 > 0.0 {
             let dist = dist2.sqrt();
             let n = d / dist;
-            let vrel = p.vel[iu] - p.vel[ju] + (p.omega[iu] * ri + p.omega[ju] * rj).cross(&n);
-            let vn = vrel.dot(&n);
-            let mut c = Contact {
+            let vrel = vel[iu] - vel[ju] + (omega[iu] * ri + omega[ju] * rj).cross(&n);
+            let overlap = rs - dist;
+            s.contacts.push(fresh(
                 i,
                 j,
-                is_wall: false,
-                pair: table.pair_index(p.material[iu], p.material[ju]),
+                false,
+                table.pair_index(p.material[iu], p.material[ju]),
                 n,
-                overlap: rs - dist,
-                r_eff: ri * rj / rs,
-                m_eff: p.mass[iu] * p.mass[ju] / (p.mass[iu] + p.mass[ju]),
-                r_i: ri,
-                r_j: rj,
-                vn,
-                vt: vrel - n * vn,
-                ..Default::default()
-            };
-            c.history[..stride].copy_from_slice(&hist.data[k * stride..(k + 1) * stride]);
-            let (o, id) = (c.overlap, p.id[iu]);
-            s.contacts.push(c);
+                overlap,
+                ri * rj / rs,
+                mass[iu] * mass[ju] / (mass[iu] + mass[ju]),
+                ri,
+                rj,
+                vrel,
+                hist.data[k],
+            ));
             s.slots.push(k as u32);
-            note_overlap(s, o, ri.min(rj), id);
+            let f = overlap / ri.min(rj);
+            if f > s.worst_overlap.0 {
+                s.worst_overlap = (f, p.id[iu]);
+            }
         } else if hist.touching[k] {
             hist.clear_slot(k);
         }
@@ -118,7 +153,7 @@ pub fn pair_contacts(
     let p = &mut world.particles;
     for (c, &k) in s.contacts.iter().zip(&s.slots) {
         let k = k as usize;
-        hist.data[k * stride..(k + 1) * stride].copy_from_slice(&c.history[..stride]);
+        hist.data[k] = c.history;
         hist.touching[k] = true;
         let f = c.ft - c.n * c.fn_total;
         let (i, j) = (c.i as usize, c.j as usize);
@@ -140,9 +175,8 @@ pub fn wall_contacts(
     s: &mut Scratch,
     pool: &rayon::ThreadPool,
 ) {
-    let stride = hist.stride;
     s.contacts.clear();
-    s.wall_next.stride = stride;
+    s.wall_next.stride = hist.stride;
     s.wall_next.keys.clear();
     s.wall_next.data.clear();
     let p = &world.particles;
@@ -157,32 +191,26 @@ pub fn wall_contacts(
             for h in &s.hits {
                 let n = h.normal;
                 let vrel = p.vel[i] - body.vel + (p.omega[i] * r).cross(&n);
-                let vn = vrel.dot(&n);
                 let key = WallKey {
                     particle: i as u32,
                     wall: w as u32,
                     feature: h.feature,
                 };
-                let mut history = [0.0; MAX_HISTORY];
-                if let Some(old) = cursor.find(key) {
-                    history[..stride].copy_from_slice(old);
-                }
-                s.contacts.push(Contact {
-                    i: i as u32,
-                    j: w as u32,
-                    is_wall: true,
-                    pair: table.pair_index(p.material[i], wall.material),
+                let history = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
+                s.contacts.push(fresh(
+                    i as u32,
+                    w as u32,
+                    true,
+                    table.pair_index(p.material[i], wall.material),
                     n,
-                    overlap: h.overlap,
-                    r_eff: r,
-                    m_eff: p.mass[i],
-                    r_i: r,
-                    r_j: 0.0,
-                    vn,
-                    vt: vrel - n * vn,
+                    h.overlap,
+                    r,
+                    p.mass[i],
+                    r,
+                    0.0,
+                    vrel,
                     history,
-                    ..Default::default()
-                });
+                ));
                 s.wall_next.keys.push(key);
                 let f = h.overlap / r;
                 if f > s.worst_overlap.0 {
@@ -198,7 +226,7 @@ pub fn wall_contacts(
     run_model(model, &ctx, &mut s.contacts, s.batch, pool);
     let p = &mut world.particles;
     for c in &s.contacts {
-        s.wall_next.data.extend_from_slice(&c.history[..stride]);
+        s.wall_next.data.push(c.history);
         let i = c.i as usize;
         p.force[i] += c.ft - c.n * c.fn_total;
         p.torque[i] += c.torque_i;

@@ -1,13 +1,20 @@
 //! Per-contact history storage and its carry-over. Pair history lives beside the Verlet
 //! list (one slot per listed pair); wall history is keyed by (particle, wall, feature).
 //! Both are kept sorted, so carrying history across a list rebuild or a particle removal
-//! is a linear merge: no hashing, no allocation once warm.
+//! is a linear merge: no hashing, no allocation once warm. Each slot is a fixed-size
+//! array, so moving history to and from a contact is one copy of 64 bytes.
 
-/// History of the pairs of the Verlet list, `stride` f64 per pair.
+use crate::contact::MAX_HISTORY;
+
+/// One contact's history; a model uses the first `stride` entries.
+pub type History = [f64; MAX_HISTORY];
+
+/// History of the pairs of the Verlet list, one slot per pair.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PairHistory {
+    /// Entries of each slot the model uses.
     pub stride: usize,
-    pub data: Vec<f64>,
+    pub data: Vec<History>,
     pub touching: Vec<bool>,
 }
 
@@ -24,7 +31,7 @@ impl PairHistory {
     pub fn carry(&mut self, old_pairs: &[[u32; 2]], new_pairs: &[[u32; 2]], spare: &mut Self) {
         spare.stride = self.stride;
         spare.data.clear();
-        spare.data.resize(new_pairs.len() * self.stride, 0.0);
+        spare.data.resize(new_pairs.len(), [0.0; MAX_HISTORY]);
         spare.touching.clear();
         spare.touching.resize(new_pairs.len(), false);
         let mut k = 0usize;
@@ -33,8 +40,7 @@ impl PairHistory {
                 k += 1;
             }
             if k < old_pairs.len() && old_pairs[k] == *p && self.touching[k] {
-                let s = self.stride;
-                spare.data[m * s..(m + 1) * s].copy_from_slice(&self.data[k * s..(k + 1) * s]);
+                spare.data[m] = self.data[k];
                 spare.touching[m] = true;
             }
         }
@@ -42,8 +48,7 @@ impl PairHistory {
     }
 
     pub fn clear_slot(&mut self, k: usize) {
-        let s = self.stride;
-        self.data[k * s..(k + 1) * s].fill(0.0);
+        self.data[k] = [0.0; MAX_HISTORY];
         self.touching[k] = false;
     }
 }
@@ -52,7 +57,6 @@ impl PairHistory {
 /// removed), dropping pairs with a removed particle and their history. The map is
 /// monotone, so the list stays sorted.
 pub fn remap_pairs(pairs: &mut Vec<[u32; 2]>, hist: &mut PairHistory, map: &[u32]) {
-    let s = hist.stride;
     let mut w = 0usize;
     for k in 0..pairs.len() {
         let [i, j] = pairs[k];
@@ -60,14 +64,14 @@ pub fn remap_pairs(pairs: &mut Vec<[u32; 2]>, hist: &mut PairHistory, map: &[u32
         if a != u32::MAX && b != u32::MAX {
             pairs[w] = [a, b];
             if w != k {
-                hist.data.copy_within(k * s..(k + 1) * s, w * s);
+                hist.data[w] = hist.data[k];
                 hist.touching[w] = hist.touching[k];
             }
             w += 1;
         }
     }
     pairs.truncate(w);
-    hist.data.truncate(w * s);
+    hist.data.truncate(w);
     hist.touching.truncate(w);
 }
 
@@ -86,7 +90,7 @@ pub struct WallKey {
 pub struct WallHistory {
     pub stride: usize,
     pub keys: Vec<WallKey>,
-    pub data: Vec<f64>,
+    pub data: Vec<History>,
 }
 
 impl WallHistory {
@@ -99,7 +103,6 @@ impl WallHistory {
 
     /// Renumbers particles after a removal and drops the removed ones' contacts.
     pub fn remap(&mut self, map: &[u32]) {
-        let s = self.stride;
         let mut w = 0usize;
         for k in 0..self.keys.len() {
             let m = map[self.keys[k].particle as usize];
@@ -108,12 +111,12 @@ impl WallHistory {
                     particle: m,
                     ..self.keys[k]
                 };
-                self.data.copy_within(k * s..(k + 1) * s, w * s);
+                self.data[w] = self.data[k];
                 w += 1;
             }
         }
         self.keys.truncate(w);
-        self.data.truncate(w * s);
+        self.data.truncate(w);
     }
 }
 
@@ -129,14 +132,13 @@ impl<'a> WallCursor<'a> {
     }
 
     /// The stored history of `key`, if it was in contact last step.
-    pub fn find(&mut self, key: WallKey) -> Option<&'a [f64]> {
+    pub fn find(&mut self, key: WallKey) -> Option<&'a History> {
         let keys = &self.hist.keys;
         while self.k < keys.len() && keys[self.k] < key {
             self.k += 1;
         }
         if self.k < keys.len() && keys[self.k] == key {
-            let s = self.hist.stride;
-            Some(&self.hist.data[self.k * s..(self.k + 1) * s])
+            Some(&self.hist.data[self.k])
         } else {
             None
         }
@@ -151,12 +153,17 @@ mod tests {
     fn carry_keeps_touching_pairs_only() {
         let mut h = PairHistory::new(2);
         let old = [[0, 1], [0, 2], [1, 2]];
-        h.data = vec![1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+        let slot = |a: f64| {
+            let mut x = [0.0; MAX_HISTORY];
+            x[0] = a;
+            x
+        };
+        h.data = vec![slot(1.0), slot(2.0), slot(3.0)];
         h.touching = vec![true, false, true];
         let new = [[0, 1], [0, 3], [1, 2]];
         let mut spare = PairHistory::default();
         h.carry(&old, &new, &mut spare);
-        assert_eq!(h.data, vec![1.0, 1.5, 0.0, 0.0, 3.0, 3.5]);
+        assert_eq!(h.data, vec![slot(1.0), slot(0.0), slot(3.0)]);
         assert_eq!(h.touching, vec![true, false, true]);
     }
 
@@ -164,10 +171,15 @@ mod tests {
     fn remap_drops_removed_particles() {
         let mut pairs = vec![[0, 1], [0, 2], [1, 2]];
         let mut h = PairHistory::new(1);
-        h.data = vec![1.0, 2.0, 3.0];
+        let slot = |a: f64| {
+            let mut x = [0.0; MAX_HISTORY];
+            x[0] = a;
+            x
+        };
+        h.data = vec![slot(1.0), slot(2.0), slot(3.0)];
         h.touching = vec![true, true, true];
         remap_pairs(&mut pairs, &mut h, &[0, u32::MAX, 1]);
         assert_eq!(pairs, vec![[0, 1]]);
-        assert_eq!(h.data, vec![2.0]);
+        assert_eq!(h.data, vec![slot(2.0)]);
     }
 }

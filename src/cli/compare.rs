@@ -157,6 +157,30 @@ impl CompareCmd {
                 rc(&b, Some(w))
             );
         }
+        if let Some(v) = steady_velocity(&self.run)? {
+            println!("v_cs of the run's selected set: {v:.2} mm/s (median of v_c)");
+        }
         Ok(())
     }
+}
+
+/// v_cs from a run folder's time series (the selected set's mean x-velocity).
+fn steady_velocity(run: &Path) -> Result<Option<f64>> {
+    use crate::measures::conveyance;
+    let cfg = crate::config::load(&run.join("config.toml"), &[])?;
+    let file = run.join("timeseries.csv");
+    let mut r =
+        csv::Reader::from_path(&file).with_context(|| format!("cannot read {}", file.display()))?;
+    let (mut t, mut v) = (Vec::new(), Vec::new());
+    for (k, row) in r.deserialize::<crate::runner::Row>().enumerate() {
+        let row = row.with_context(|| format!("{}:{}", file.display(), k + 2))?;
+        if row.t_s >= 0.0 {
+            t.push(row.t_s);
+            v.push(row.set_mean_vx_mm_s * 1e-3);
+        }
+    }
+    let vcs = conveyance::displacement(&t, &v)
+        .and_then(|d| conveyance::conveyance_velocity(&t, &d, cfg.drive.frequency_hz))
+        .and_then(|vc| conveyance::steady_velocity(&vc, None));
+    Ok(vcs.ok().map(|s| s.v_cs * 1e3))
 }
