@@ -97,57 +97,22 @@ fn fresh(
     }
 }
 
-/// Particle-particle contacts over the Verlet list.
-pub fn pair_contacts(
+/// Contacts gathered before the model runs over them: small enough to stay in the L1/L2
+/// cache between the parts' passes, large enough that dispatch per part is negligible.
+pub const BLOCK: usize = 128;
+
+/// Runs the model over the gathered pair contacts, stores their history and sums their
+/// forces; then empties the block.
+fn flush_pairs(
     world: &mut World,
-    pairs: &[[u32; 2]],
     hist: &mut PairHistory,
     model: &ContactModel,
     s: &mut Scratch,
     pool: &rayon::ThreadPool,
 ) {
-    s.contacts.clear();
-    s.slots.clear();
-    let p = &world.particles;
-    let table = &world.materials;
-    let (pos, vel, omega, radius, mass) = (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass);
-    for (k, &[i, j]) in pairs.iter().enumerate() {
-        let (iu, ju) = (i as usize, j as usize);
-        let d = pos[ju] - pos[iu];
-        let (ri, rj) = (radius[iu], radius[ju]);
-        let rs = ri + rj;
-        let dist2 = d.norm_squared();
-        if dist2 < rs * rs && dist2 > 0.0 {
-            let dist = dist2.sqrt();
-            let n = d / dist;
-            let vrel = vel[iu] - vel[ju] + (omega[iu] * ri + omega[ju] * rj).cross(&n);
-            let overlap = rs - dist;
-            s.contacts.push(fresh(
-                i,
-                j,
-                false,
-                table.pair_index(p.material[iu], p.material[ju]),
-                n,
-                overlap,
-                ri * rj / rs,
-                mass[iu] * mass[ju] / (mass[iu] + mass[ju]),
-                ri,
-                rj,
-                vrel,
-                hist.data[k],
-            ));
-            s.slots.push(k as u32);
-            let f = overlap / ri.min(rj);
-            if f > s.worst_overlap.0 {
-                s.worst_overlap = (f, p.id[iu]);
-            }
-        } else if hist.touching[k] {
-            hist.clear_slot(k);
-        }
-    }
     let ctx = PartContext {
         dt: world.dt,
-        pairs: table.params(),
+        pairs: world.materials.params(),
     };
     run_model(model, &ctx, &mut s.contacts, s.batch, pool);
     let p = &mut world.particles;
@@ -164,6 +129,86 @@ pub fn pair_contacts(
         p.spin_resist[i] += c.spin_resist_i;
         p.spin_resist[j] += c.spin_resist_j;
     }
+    s.contacts.clear();
+    s.slots.clear();
+}
+
+/// Particle-particle contacts over the Verlet list, in blocks of [`BLOCK`] (or the
+/// parallel batch size, when larger).
+pub fn pair_contacts(
+    world: &mut World,
+    pairs: &[[u32; 2]],
+    hist: &mut PairHistory,
+    model: &ContactModel,
+    s: &mut Scratch,
+    pool: &rayon::ThreadPool,
+) {
+    s.contacts.clear();
+    s.slots.clear();
+    let block = if pool.current_num_threads() > 1 {
+        BLOCK.max(4 * s.batch.max(1)).max(2048)
+    } else {
+        BLOCK
+    };
+    for (k, &[i, j]) in pairs.iter().enumerate() {
+        let p = &world.particles;
+        let (iu, ju) = (i as usize, j as usize);
+        let d = p.pos[ju] - p.pos[iu];
+        let (ri, rj) = (p.radius[iu], p.radius[ju]);
+        let rs = ri + rj;
+        let dist2 = d.norm_squared();
+        if dist2 < rs * rs && dist2 > 0.0 {
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let vrel = p.vel[iu] - p.vel[ju] + (p.omega[iu] * ri + p.omega[ju] * rj).cross(&n);
+            let overlap = rs - dist;
+            let (mi, mj) = (p.mass[iu], p.mass[ju]);
+            s.contacts.push(fresh(
+                i,
+                j,
+                false,
+                world.materials.pair_index(p.material[iu], p.material[ju]),
+                n,
+                overlap,
+                ri * rj / rs,
+                mi * mj / (mi + mj),
+                ri,
+                rj,
+                vrel,
+                hist.data[k],
+            ));
+            s.slots.push(k as u32);
+            let f = overlap / ri.min(rj);
+            if f > s.worst_overlap.0 {
+                s.worst_overlap = (f, p.id[iu]);
+            }
+            if s.contacts.len() == block {
+                flush_pairs(world, hist, model, s, pool);
+            }
+        } else if hist.touching[k] {
+            hist.clear_slot(k);
+        }
+    }
+    flush_pairs(world, hist, model, s, pool);
+}
+
+/// Runs the model over the gathered wall contacts, keeps their history for the next step
+/// and sums their forces; then empties the block.
+fn flush_walls(world: &mut World, model: &ContactModel, s: &mut Scratch, pool: &rayon::ThreadPool) {
+    let ctx = PartContext {
+        dt: world.dt,
+        pairs: world.materials.params(),
+    };
+    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
+    let p = &mut world.particles;
+    for c in &s.contacts {
+        s.wall_next.data.push(c.history);
+        let i = c.i as usize;
+        p.force[i] += c.ft - c.n * c.fn_total;
+        p.torque[i] += c.torque_i;
+        p.spin_resist[i] += c.spin_resist_i;
+    }
+    s.contacts.clear();
 }
 
 /// Particle-wall contacts; every wall is asked for every particle (walls are few, and
@@ -179,10 +224,14 @@ pub fn wall_contacts(
     s.wall_next.stride = hist.stride;
     s.wall_next.keys.clear();
     s.wall_next.data.clear();
-    let p = &world.particles;
-    let table = &world.materials;
+    let block = if pool.current_num_threads() > 1 {
+        BLOCK.max(4 * s.batch.max(1)).max(2048)
+    } else {
+        BLOCK
+    };
     let mut cursor = WallCursor::new(hist);
-    for i in 0..p.len() {
+    for i in 0..world.particles.len() {
+        let p = &world.particles;
         let (pos, r) = (p.pos[i], p.radius[i]);
         for (w, wall) in world.walls.iter().enumerate() {
             let body = &world.bodies[wall.body];
@@ -201,7 +250,7 @@ pub fn wall_contacts(
                     i as u32,
                     w as u32,
                     true,
-                    table.pair_index(p.material[i], wall.material),
+                    world.materials.pair_index(p.material[i], wall.material),
                     n,
                     h.overlap,
                     r,
@@ -218,19 +267,10 @@ pub fn wall_contacts(
                 }
             }
         }
+        if s.contacts.len() >= block {
+            flush_walls(world, model, s, pool);
+        }
     }
-    let ctx = PartContext {
-        dt: world.dt,
-        pairs: table.params(),
-    };
-    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
-    let p = &mut world.particles;
-    for c in &s.contacts {
-        s.wall_next.data.push(c.history);
-        let i = c.i as usize;
-        p.force[i] += c.ft - c.n * c.fn_total;
-        p.torque[i] += c.torque_i;
-        p.spin_resist[i] += c.spin_resist_i;
-    }
+    flush_walls(world, model, s, pool);
     std::mem::swap(hist, &mut s.wall_next);
 }
