@@ -14,7 +14,7 @@ use std::sync::Arc;
 pub struct SimCmd {
     /// Config file (TOML); without one, the embedded mini case runs.
     pub config: Option<PathBuf>,
-    /// Output folder: config.toml, timeseries.csv, summary.json.
+    /// Output folder: config.toml, timeseries.csv, summary.json (and vtk/ with snapshots).
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
     /// Override a config value, e.g. --set drive.amplitude_mm=0.25 (repeatable).
@@ -26,6 +26,17 @@ pub struct SimCmd {
     /// Shorthand for --set run.threads=N.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// VTK snapshots for ParaView every SECONDS of simulated time, in OUT/vtk; shorthand
+    /// for --set output.vtk_every_s=SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub vtk_every_s: Option<f64>,
+    /// Save a rerun recording (.rrd) to FILE; needs a build with `--features rerun`.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Seconds of simulated time between bead frames in the rerun recording (default
+    /// 0.01); shorthand for --set output.rrd_every_s=SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub rrd_every_s: Option<f64>,
     /// No progress bar (e.g. in CI logs).
     #[arg(long)]
     pub quiet: bool,
@@ -40,6 +51,12 @@ impl SimCmd {
         if let Some(n) = self.threads {
             overrides.push(format!("run.threads={n}"));
         }
+        if let Some(v) = self.vtk_every_s {
+            overrides.push(format!("output.vtk_every_s={v}"));
+        }
+        if let Some(v) = self.rrd_every_s {
+            overrides.push(format!("output.rrd_every_s={v}"));
+        }
         let cfg = match &self.config {
             Some(p) => config::load(p, &overrides)?,
             None => config::from_str(config::EMBEDDED_MINI, "embedded mini.toml", &overrides)?,
@@ -53,6 +70,7 @@ impl SimCmd {
             out: self.out.clone(),
             progress: !self.quiet,
             stop,
+            rrd: self.rrd.clone(),
         };
         eprintln!(
             "{}: {} beads, dt {:.3e} s ({:.0} % of Rayleigh), {} threads, {:.2} s to simulate",
@@ -81,6 +99,9 @@ impl SimCmd {
             s.real_time_factor
         );
         println!("wrote {}", self.out.display());
+        if let Some(rrd) = &self.rrd {
+            println!("wrote {}", rrd.display());
+        }
         Ok(())
     }
 }

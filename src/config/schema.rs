@@ -212,6 +212,10 @@ pub struct OutputSection {
     /// Seconds between VTK snapshots; none if absent.
     #[serde(default)]
     pub vtk_every_s: Option<f64>,
+    /// Seconds between bead frames in a rerun recording (`vibrotwin sim --rrd`); 0.01 if
+    /// absent. The recording's time series take every record step regardless.
+    #[serde(default)]
+    pub rrd_every_s: Option<f64>,
 }
 
 impl TroughSection {

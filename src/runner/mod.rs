@@ -11,6 +11,7 @@ pub use summary::Summary;
 
 use crate::config::SimConfig;
 use crate::measures::coordination;
+use crate::output::Outputs;
 use crate::scenario::Scenario;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -26,6 +27,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Set from outside (Ctrl-C) to stop cleanly.
     pub stop: Arc<AtomicBool>,
+    /// Save a rerun recording here (needs the `rerun` feature).
+    pub rrd: Option<PathBuf>,
 }
 
 /// What a run produced.
@@ -37,6 +40,7 @@ pub struct Outcome {
 
 /// Runs the scenario and writes its outputs under `opts.out`.
 pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
+    let mut outputs = Outputs::create(cfg, &opts.out, opts.rrd.as_deref(), &sc)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let effective = toml::to_string(cfg).context("serialising the effective config")?;
@@ -67,6 +71,9 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
     let started = Instant::now();
     let mut interrupted = false;
     rec.sample(&sc)?;
+    if let Some(row) = rec.last() {
+        outputs.record(&sc, row)?;
+    }
     let mut cn_times: Vec<f64> = cfg.measures.coordination_times_s.clone();
     cn_times.sort_by(f64::total_cmp);
     let mut coordination = Vec::new();
@@ -81,6 +88,9 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
         if t + 0.5 * sc.sim.world().dt >= next_record + every {
             next_record += every;
             rec.sample(&sc)?;
+            if let Some(row) = rec.last() {
+                outputs.record(&sc, row)?;
+            }
             let t_vib = t - sc.vibration_start;
             while cn_times.first().is_some_and(|&c| t_vib + 1e-9 >= c) {
                 cn_times.remove(0);
@@ -98,6 +108,7 @@ pub fn run(cfg: &SimConfig, mut sc: Scenario, opts: &RunOptions) -> Result<Outco
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
     let rows = rec.finish()?;
+    outputs.finish()?;
     let summary = summary::summarise(cfg, &sc, &rows, coordination, wall_s, interrupted);
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(opts.out.join("summary.json"), json)

@@ -107,6 +107,11 @@ impl Recorder {
         Ok(())
     }
 
+    /// The row taken last, for the viewer outputs.
+    pub fn last(&self) -> Option<&Row> {
+        self.rows.last()
+    }
+
     pub fn finish(mut self) -> Result<Vec<Row>> {
         self.writer.flush().context("flushing timeseries.csv")?;
         Ok(self.rows)

@@ -1,0 +1,137 @@
+//! A rerun recording (`.rrd`) of a run, saved headless to a file for the rerun viewer.
+//!
+//! Entity layout (paths are stable, so viewer blueprints keep working across runs):
+//! - `trough`: the view's frame, x along the trough (uphill), z up from the tooth valleys;
+//! - `trough/surface`: the trough as a [`rerun::Mesh3D`], logged once, moved by a
+//!   [`rerun::Transform3D`] per frame with the drive's displacement (one translation per
+//!   frame instead of the whole mesh);
+//! - `trough/beads`: the beads as [`rerun::Points3D`] with their radii, one frame every
+//!   `every` seconds of simulated time;
+//! - `plots/discharged`, `plots/heap_height_mm`, `plots/mean_vx_mm_s`,
+//!   `plots/set_fx_n`, `plots/trough_x_mm`: time series, one point per record step.
+//!
+//! Everything is on the `sim_time` timeline, in seconds from the start of the drive
+//! (negative while the trough fills), the `t_s` of `timeseries.csv`. Lengths in metres,
+//! as the VTK files.
+
+use super::vtk::{self, TroughSurface};
+use crate::runner::Row;
+use crate::scenario::Scenario;
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+/// The timeline everything is logged on.
+const TIMELINE: &str = "sim_time";
+
+/// The time series logged at every record step: entity path and the row's value.
+const SERIES: [(&str, fn(&Row) -> f64); 5] = [
+    ("plots/discharged", |r| r.discharged as f64),
+    ("plots/heap_height_mm", |r| r.heap_height_mm),
+    ("plots/mean_vx_mm_s", |r| r.mean_vx_mm_s),
+    ("plots/set_fx_n", |r| r.set_fx_n),
+    ("plots/trough_x_mm", |r| r.trough_x_mm),
+];
+
+/// A recording being saved to a file.
+pub struct RrdRecorder {
+    rec: rerun::RecordingStream,
+    path: PathBuf,
+    every: f64,
+    /// Index of the next bead frame, due at world time `next * every`.
+    next: u64,
+}
+
+impl RrdRecorder {
+    /// Starts a recording saved to `path`, with bead frames every `every` seconds.
+    pub fn create(path: &Path, every: f64, sc: &Scenario) -> Result<Self> {
+        if !(every.is_finite() && every > 0.0) {
+            bail!("the rerun frame interval must be finite and > 0, got {every}");
+        }
+        let ctx = || format!("cannot start the rerun recording {}", path.display());
+        let rec = rerun::RecordingStreamBuilder::new("vibrotwin")
+            .save(path)
+            .with_context(ctx)?;
+        rec.log_static("trough", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+            .with_context(ctx)?;
+        let t = &sc.trough;
+        let triangles = vtk::trough_triangles(&TroughSurface {
+            length: t.length,
+            width: t.width,
+            asperity_height: t.asperity_height,
+            tan_alpha: t.tan_alpha,
+            tan_beta: t.tan_beta,
+            cover_height: t.cover_height,
+            x_offset: 0.0,
+        })
+        .context("trough surface for the rerun recording")?;
+        // f32 is what rerun stores; at the trough's sizes (cm) it resolves 1e-9 m.
+        let vertices: Vec<[f32; 3]> = triangles
+            .iter()
+            .flatten()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            .collect();
+        let indices: Vec<[u32; 3]> = (0..triangles.len() as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect();
+        rec.log_static(
+            "trough/surface",
+            &rerun::Mesh3D::new(vertices)
+                .with_triangle_indices(indices)
+                // Translucent grey, so the beads inside stay visible.
+                .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(160, 160, 170, 90)),
+        )
+        .with_context(ctx)?;
+        for (path, _) in SERIES {
+            let name = path.trim_start_matches("plots/");
+            rec.log_static(path, &rerun::SeriesLines::new().with_names([name]))
+                .with_context(ctx)?;
+        }
+        Ok(RrdRecorder {
+            rec,
+            path: path.to_path_buf(),
+            every,
+            next: 0,
+        })
+    }
+
+    /// Logs the row's time series and, when due, a frame of the beads and the trough.
+    pub fn record(&mut self, sc: &Scenario, row: &Row) -> Result<()> {
+        let ctx = || format!("cannot write the rerun recording {}", self.path.display());
+        let nanos = (row.t_s * 1e9).round() as i64;
+        self.rec
+            .set_time(TIMELINE, rerun::TimeCell::from_duration_nanos(nanos));
+        for (path, value) in SERIES {
+            self.rec
+                .log(path, &rerun::Scalars::single(value(row)))
+                .with_context(ctx)?;
+        }
+        let w = sc.sim.world();
+        let now = w.time + 0.5 * w.dt;
+        if now < self.next as f64 * self.every {
+            return Ok(());
+        }
+        self.next = (now / self.every).floor() as u64 + 1;
+        let p = &w.particles;
+        let pos = p.pos.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]);
+        let radii = p.radius.iter().map(|&r| r as f32);
+        self.rec
+            .log("trough/beads", &rerun::Points3D::new(pos).with_radii(radii))
+            .with_context(ctx)?;
+        let body = &w.bodies[w.sinks[sc.discharge_sink].body];
+        let d = body.disp;
+        self.rec
+            .log(
+                "trough/surface",
+                &rerun::Transform3D::from_translation([d.x as f32, d.y as f32, d.z as f32]),
+            )
+            .with_context(ctx)?;
+        Ok(())
+    }
+
+    /// Flushes everything logged to the file.
+    pub fn finish(self) -> Result<()> {
+        self.rec
+            .flush_blocking()
+            .with_context(|| format!("cannot flush the rerun recording {}", self.path.display()))
+    }
+}
