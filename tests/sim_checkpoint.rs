@@ -28,6 +28,7 @@ fn opts(dir: &std::path::Path, stop_at: Option<f64>) -> RunOptions {
         stop: Arc::new(AtomicBool::new(false)),
         checkpoint_every_s: Some(0.01),
         stop_at_s: stop_at,
+        rrd: None,
     }
 }
 

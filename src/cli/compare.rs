@@ -26,7 +26,7 @@ fn parse_window(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s.split_once(',').ok_or("expected T0,T1")?;
     let a: f64 = a.trim().parse().map_err(|e| format!("T0: {e}"))?;
     let b: f64 = b.trim().parse().map_err(|e| format!("T1: {e}"))?;
-    if !(a < b) {
+    if a.is_nan() || b.is_nan() || a >= b {
         return Err("T0 must be below T1".into());
     }
     Ok((a, b))

@@ -14,7 +14,7 @@ use std::sync::Arc;
 pub struct SimCmd {
     /// Config file (TOML); without one, the embedded mini case runs.
     pub config: Option<PathBuf>,
-    /// Output folder: config.toml, timeseries.csv, summary.json.
+    /// Output folder: config.toml, timeseries.csv, summary.json (and vtk/ with snapshots).
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
     /// Override a config value, e.g. --set drive.amplitude_mm=0.25 (repeatable).
@@ -26,6 +26,17 @@ pub struct SimCmd {
     /// Shorthand for --set run.threads=N.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// VTK snapshots for ParaView every SECONDS of simulated time, in OUT/vtk; shorthand
+    /// for --set output.vtk_every_s=SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub vtk_every_s: Option<f64>,
+    /// Save a rerun recording (.rrd) to FILE; needs a build with `--features rerun`.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Seconds of simulated time between bead frames in the rerun recording (default
+    /// 0.01); shorthand for --set output.rrd_every_s=SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub rrd_every_s: Option<f64>,
     /// No progress bar (e.g. in CI logs).
     #[arg(long)]
     pub quiet: bool,
@@ -63,6 +74,7 @@ impl SimCmd {
             stop,
             checkpoint_every_s: self.checkpoint_every_s,
             stop_at_s: self.stop_at_s,
+            rrd: self.rrd.clone(),
         };
         if self.resume {
             eprintln!("resuming {}", self.out.display());
@@ -75,6 +87,12 @@ impl SimCmd {
         }
         if let Some(n) = self.threads {
             overrides.push(format!("run.threads={n}"));
+        }
+        if let Some(v) = self.vtk_every_s {
+            overrides.push(format!("output.vtk_every_s={v}"));
+        }
+        if let Some(v) = self.rrd_every_s {
+            overrides.push(format!("output.rrd_every_s={v}"));
         }
         let cfg = match &self.config {
             Some(p) => config::load(p, &overrides)?,
@@ -91,7 +109,11 @@ impl SimCmd {
             sc.end_time
         );
         let outcome = runner::run(&cfg, sc, &opts)?;
-        report(&outcome.summary, &self.out)
+        report(&outcome.summary, &self.out)?;
+        if let Some(rrd) = &self.rrd {
+            println!("wrote {}", rrd.display());
+        }
+        Ok(())
     }
 }
 

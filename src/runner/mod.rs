@@ -12,6 +12,7 @@ pub use summary::Summary;
 
 use crate::config::SimConfig;
 use crate::measures::coordination;
+use crate::output::Outputs;
 use crate::scenario::Scenario;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -31,6 +32,8 @@ pub struct RunOptions {
     pub checkpoint_every_s: Option<f64>,
     /// Stop (with a checkpoint) when the simulated time reaches this.
     pub stop_at_s: Option<f64>,
+    /// Save a rerun recording here (needs the `rerun` feature).
+    pub rrd: Option<PathBuf>,
 }
 
 /// What a run produced.
@@ -54,6 +57,8 @@ pub(crate) struct Progress {
 
 /// Runs the scenario from its start and writes its outputs under `opts.out`.
 pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
+    // Refuse what cannot be written (e.g. --rrd without the feature) before writing.
+    let mut outputs = Outputs::create(cfg, &opts.out, opts.rrd.as_deref(), &sc)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let effective = toml::to_string(cfg).context("serialising the effective config")?;
@@ -61,6 +66,9 @@ pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> 
         .with_context(|| format!("cannot write {}", opts.out.join("config.toml").display()))?;
     let mut rec = record::Recorder::create(&opts.out.join("timeseries.csv"), cfg, &sc)?;
     rec.sample(&sc)?;
+    if let Some(row) = rec.last() {
+        outputs.record(&sc, row)?;
+    }
     let mut cn_times: Vec<f64> = cfg.measures.coordination_times_s.clone();
     cn_times.sort_by(f64::total_cmp);
     let progress = Progress {
@@ -71,7 +79,7 @@ pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> 
         set: None,
         rows_written: 0,
     };
-    drive(cfg, &effective, sc, rec, progress, opts)
+    drive(cfg, &effective, sc, rec, outputs, progress, opts)
 }
 
 /// Resumes the run whose output folder is `opts.out` from its `checkpoint.bin`.
@@ -89,7 +97,8 @@ pub fn resume(opts: &RunOptions) -> Result<Outcome> {
         ck.progress.rows_written,
         ck.progress.set.clone(),
     )?;
-    drive(&cfg, &ck.config_toml, sc, rec, ck.progress, opts)
+    let outputs = Outputs::create(&cfg, &opts.out, opts.rrd.as_deref(), &sc)?;
+    drive(&cfg, &ck.config_toml, sc, rec, outputs, ck.progress, opts)
 }
 
 fn drive(
@@ -97,6 +106,7 @@ fn drive(
     config_toml: &str,
     mut sc: Scenario,
     mut rec: record::Recorder,
+    mut outputs: Outputs,
     mut pg: Progress,
     opts: &RunOptions,
 ) -> Result<Outcome> {
@@ -149,6 +159,9 @@ fn drive(
         if t + 0.5 * sc.sim.world().dt >= pg.next_record + every {
             pg.next_record += every;
             rec.sample(&sc)?;
+            if let Some(row) = rec.last() {
+                outputs.record(&sc, row)?;
+            }
             let t_vib = t - sc.vibration_start;
             while pg.cn_times.first().is_some_and(|&c| t_vib + 1e-9 >= c) {
                 pg.cn_times.remove(0);
@@ -172,6 +185,7 @@ fn drive(
     bar.finish_and_clear();
     let wall_s = pg.wall_before_s + started.elapsed().as_secs_f64();
     let rows = rec.finish()?;
+    outputs.finish()?;
     let summary = summary::summarise(cfg, &sc, &rows, pg.coordination, wall_s, interrupted);
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(opts.out.join("summary.json"), json)
