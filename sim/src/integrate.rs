@@ -38,9 +38,12 @@ pub fn first_half(p: &mut Particles, dt: f64) {
     }
 }
 
-/// Second half: v += F dt/2m with the new forces.
-pub fn second_half(p: &mut Particles, dt: f64) {
+/// Second half: v += F dt/2m with the new forces. Returns the first particle whose
+/// state is not finite or faster than `max_speed`, for the state check to name.
+pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> {
     let h = 0.5 * dt;
+    let lim2 = max_speed * max_speed;
+    let mut bad = None;
     for i in 0..p.len() {
         p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
         p.omega[i] = kick_spin(
@@ -49,7 +52,15 @@ pub fn second_half(p: &mut Particles, dt: f64) {
             p.spin_resist[i],
             h * p.inv_inertia[i],
         );
+        // NaN fails every comparison, so `!(x <= lim)` catches it with the speed.
+        let ok = p.vel[i].norm_squared() <= lim2
+            && p.omega[i].norm_squared().is_finite()
+            && p.pos[i].norm_squared().is_finite();
+        if !ok && bad.is_none() {
+            bad = Some(i);
+        }
     }
+    bad
 }
 
 #[cfg(test)]

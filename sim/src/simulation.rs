@@ -257,7 +257,7 @@ impl Simulation {
         }
         t = self.timers.add(Stage::BodyForces, t);
 
-        integrate::second_half(&mut self.world.particles, dt);
+        let bad = integrate::second_half(&mut self.world.particles, dt, self.limits.max_speed);
         self.world.time = t_new;
         self.world.step += 1;
         let (worst, id) = self.scratch.worst_overlap;
@@ -269,7 +269,9 @@ impl Simulation {
                 self.step_info.fraction,
             ));
         }
-        sanity::check_state(&self.world, &self.limits, self.step_info.fraction)?;
+        if bad.is_some() {
+            sanity::check_state(&self.world, &self.limits, self.step_info.fraction)?;
+        }
         t = self.timers.add(Stage::IntegrateSecond, t);
 
         for o in &mut self.observers {

@@ -41,6 +41,7 @@ pub enum Shape {
 impl Shape {
     /// Appends the hits of a sphere (centre `p` in the body frame, radius `r`) to `out`,
     /// in increasing feature id.
+    #[inline]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         match self {
             Shape::Plane(s) => s.hits(p, r, out),

@@ -20,6 +20,7 @@ impl Plane {
         }
     }
 
+    #[inline]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         let d = (p - self.point).dot(&self.normal);
         // A centre more than r behind the plane is past it, not in contact: such a

@@ -137,11 +137,17 @@ impl Sawtooth {
 
     /// Feature ids: segment s is 2s; the vertex ending segment s is 2s + 1. So the loop
     /// below produces hits already in increasing id.
+    #[inline]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         // Most beads of a bed are wholly above the tooth tips: nothing to look at.
         if p.z - r >= self.height || p.x + r <= 0.0 || p.x - r > self.length {
             return;
         }
+        self.hits_near(p, r, out);
+    }
+
+    #[inline(never)]
+    fn hits_near(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         let nseg = self.segs.len();
         // Truncation equals floor here since the arguments are clamped to >= 0 first.
         let lo = ((p.x - r).max(0.0) / self.period) as usize;
