@@ -187,6 +187,7 @@ fn drive(
     let rows = rec.finish()?;
     outputs.finish()?;
     let summary = summary::summarise(cfg, &sc, &rows, pg.coordination, wall_s, interrupted);
+    summary::write_conveyance(&opts.out.join("conveyance.csv"), cfg, &rows)?;
     let json = serde_json::to_string_pretty(&summary).context("serialising the summary")?;
     std::fs::write(opts.out.join("summary.json"), json)
         .with_context(|| format!("cannot write {}", opts.out.join("summary.json").display()))?;

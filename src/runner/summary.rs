@@ -3,7 +3,7 @@
 
 use super::record::Row;
 use crate::config::SimConfig;
-use crate::measures::{conveyance, rate};
+use crate::measures::{conveyance, force, rate};
 use crate::scenario::Scenario;
 use serde::Serialize;
 
@@ -23,6 +23,10 @@ pub struct Summary {
     /// Steady conveyance velocity v_cs of the selected set (median of v_c).
     pub vcs_mm_per_s: Option<f64>,
     pub vcs_note: Option<String>,
+    /// Mean over the vibration periods of the positive and negative peaks of F_x on the
+    /// selected set (F_x,u and F_x,d of §4.1), in N.
+    pub fx_up_n: Option<f64>,
+    pub fx_down_n: Option<f64>,
     pub phi_a: f64,
     pub y_h: f64,
     pub y_a: f64,
@@ -102,8 +106,14 @@ pub fn summarise(
         Ok(s) => (Some(s.v_cs * 1e3), None),
         Err(e) => (None, Some(e.to_string())),
     };
+    let fx: Vec<f64> = vib.iter().map(|r| r.set_fx_n).collect();
+    let peaks = force::peaks_per_period(&t, &fx, cfg.drive.frequency_hz)
+        .ok()
+        .and_then(|p| force::mean_peaks(&p));
     let steps = w.step;
     Summary {
+        fx_up_n: peaks.map(|p| p.0),
+        fx_down_n: peaks.map(|p| p.1),
         name: cfg.run.name.clone(),
         interrupted,
         n_total: sc.n_total,
@@ -128,4 +138,41 @@ pub fn summarise(
         us_per_step: wall_s * 1e6 / (steps.max(1) as f64),
         threads: sc.sim.threads(),
     }
+}
+
+/// Writes `conveyance.csv`: the selected set's mean displacement d_x(t) (eq. 13) and the
+/// conveyance velocity v_c(t) (slope of the envelope over three periods), empty cells
+/// where v_c is not defined.
+pub fn write_conveyance(
+    path: &std::path::Path,
+    cfg: &SimConfig,
+    rows: &[Row],
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let vib: Vec<&Row> = rows.iter().filter(|r| r.t_s >= 0.0).collect();
+    let t: Vec<f64> = vib.iter().map(|r| r.t_s).collect();
+    let v: Vec<f64> = vib.iter().map(|r| r.set_mean_vx_mm_s * 1e-3).collect();
+    let mut w = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    w.write_record(["t_s", "d_x_mm", "v_c_mm_s"])?;
+    if t.len() >= 2 {
+        let d = conveyance::displacement(&t, &v).context("d_x")?;
+        let vc =
+            conveyance::conveyance_velocity(&t, &d, cfg.drive.frequency_hz).unwrap_or_default();
+        let mut k = 0;
+        for (ti, di) in t.iter().zip(&d) {
+            // v_c samples sit at period centres; each is written on the first row at or
+            // after its time
+            let cell = if k < vc.len() && vc[k].t <= *ti + 1e-12 {
+                k += 1;
+                format!("{}", vc[k - 1].v_c * 1e3)
+            } else {
+                String::new()
+            };
+            w.write_record([format!("{ti}"), format!("{}", di * 1e3), cell])?;
+        }
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
 }
