@@ -52,10 +52,10 @@ pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> 
             p.spin_resist[i],
             h * p.inv_inertia[i],
         );
-        // NaN fails every comparison, so `!(x <= lim)` catches it with the speed.
-        let ok = p.vel[i].norm_squared() <= lim2
-            && p.omega[i].norm_squared().is_finite()
-            && p.pos[i].norm_squared().is_finite();
+        // NaN fails every comparison, so the speed test catches a NaN velocity; a NaN or
+        // infinity anywhere in position or spin makes their sum non-finite.
+        let (x, w) = (p.pos[i], p.omega[i]);
+        let ok = p.vel[i].norm_squared() <= lim2 && (x.x + x.y + x.z + w.x + w.y + w.z).is_finite();
         if !ok && bad.is_none() {
             bad = Some(i);
         }
