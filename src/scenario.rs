@@ -80,7 +80,13 @@ pub fn trough_of(c: &SimConfig) -> Trough {
 
 /// Builds the simulation from a builder that already has its beads (or their inserter).
 pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Scenario> {
-    let sim = b.build().context("building the simulation")?;
+    let mut sim = b.build().context("building the simulation")?;
+    for (k, e) in c.effects.iter().enumerate() {
+        let params: PartParams = e.params.clone().into_iter().collect();
+        let effect =
+            sim::effects::build(&e.name, &params).with_context(|| format!("effects[{k}]"))?;
+        sim.add_body_force(effect);
+    }
     Ok(Scenario {
         sim,
         trough: trough_of(c),

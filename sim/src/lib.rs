@@ -8,6 +8,7 @@
 pub mod builder;
 pub mod checkpoint;
 pub mod contact;
+pub mod effects;
 pub mod error;
 pub mod gather;
 pub mod history;

@@ -20,6 +20,19 @@ pub struct SimConfig {
     pub measures: MeasuresSection,
     #[serde(default)]
     pub output: OutputSection,
+    /// Physical effects beyond the contact law, by name (`sim::effects`), e.g.
+    /// `[[effects]] name = "air_drag"`.
+    #[serde(default)]
+    pub effects: Vec<EffectSection>,
+}
+
+// No deny_unknown_fields: serde cannot combine it with `flatten`; the part or
+// effect refuses parameters it does not know, by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EffectSection {
+    pub name: String,
+    #[serde(flatten)]
+    pub params: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -113,8 +126,9 @@ fn default_rolling() -> String {
     "type_a".into()
 }
 
+// No deny_unknown_fields: serde cannot combine it with `flatten`; the part or
+// effect refuses parameters it does not know, by name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct CohesionSection {
     pub model: String,
     #[serde(flatten)]

@@ -81,3 +81,34 @@ fn dimensionless_geometry_is_accepted() {
     let c = from_str(&text, "dimensionless", &[]).expect("valid");
     assert!((c.trough.h_mm(0.5) - 0.3).abs() < 1e-12);
 }
+
+#[test]
+fn effects_are_chosen_by_name() {
+    let text = format!("{PAPER}\n[[effects]]\nname = \"air_drag\"\nviscosity_pa_s = 1.8e-5\n");
+    let c = from_str(&text, "with drag", &[]).expect("valid");
+    assert_eq!(c.effects.len(), 1);
+    let bad = format!("{PAPER}\n[[effects]]\nname = \"magic\"\n");
+    let c = from_str(&bad, "bad effect", &[]).expect("parses");
+    let e = format!(
+        "{:#}",
+        crate::scenario::build(&c).expect_err("unknown effect")
+    );
+    assert!(e.contains("effects[0]") && e.contains("air_drag"), "{e}");
+}
+
+#[test]
+fn cohesion_parameters_reach_the_part() {
+    let text = PAPER.replace(
+        "rolling = \"type_a\"",
+        "rolling = \"type_a\"\ncohesion = { model = \"sjkr\", energy_density_j_per_m3 = 1000.0 }",
+    );
+    let c = from_str(&text, "cohesive", &[]).expect("valid");
+    crate::scenario::build(&c).expect("sjkr takes its parameter");
+    let bad = text.replace("energy_density_j_per_m3", "energy_j_per_m3");
+    let c = from_str(&bad, "cohesive", &[]).expect("parses");
+    let e = format!(
+        "{:#}",
+        crate::scenario::build(&c).expect_err("unknown parameter")
+    );
+    assert!(e.contains("contact.cohesion.energy_j_per_m3"), "{e}");
+}
