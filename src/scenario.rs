@@ -157,7 +157,28 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
     .context("drive")?;
     let body = b.body("trough", Box::new(drive));
     let trough = trough_of(c);
-    b.walls(trough.walls(resin, body).context("trough")?);
+    match &c.trough.mesh_stl {
+        None => {
+            b.walls(trough.walls(resin, body).context("trough")?);
+        }
+        Some(path) => {
+            let tris =
+                crate::geometry::stl::read_stl(std::path::Path::new(path), c.trough.mesh_scale_m)
+                    .with_context(|| format!("trough.mesh_stl = {path}"))?;
+            let tris: Vec<[Vec3; 3]> = tris
+                .into_iter()
+                .map(|t| t.map(|v| Vec3::new(v[0], v[1], v[2])))
+                .collect();
+            let mesh = sim::wall::Mesh::new(tris, c.particles.diameter_mm * MM)
+                .with_context(|| format!("trough.mesh_stl = {path}"))?;
+            b.wall(sim::wall::Wall {
+                name: "trough_mesh".into(),
+                shape: sim::wall::Shape::Mesh(mesh),
+                material: resin,
+                body,
+            });
+        }
+    }
     b.sink(Sink {
         name: "discharge".into(),
         body,

@@ -151,6 +151,18 @@ pub struct TroughSection {
     pub tan_beta: Option<f64>,
     pub y_b: Option<f64>,
     pub cover_height_mm: f64,
+    /// Use this STL triangle mesh (e.g. the peer's `make_trough_stl.py` output) for all
+    /// trough walls instead of the analytic floor and planes. Relative paths are taken
+    /// from the working directory. The teeth above still set phi_a and the discharge end.
+    #[serde(default)]
+    pub mesh_stl: Option<String>,
+    /// Metres per STL unit (1.0 for the peer's files, 1e-3 for files in mm).
+    #[serde(default = "default_mesh_scale")]
+    pub mesh_scale_m: f64,
+}
+
+fn default_mesh_scale() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

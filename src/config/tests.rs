@@ -112,3 +112,59 @@ fn cohesion_parameters_reach_the_part() {
     );
     assert!(e.contains("contact.cohesion.energy_j_per_m3"), "{e}");
 }
+
+#[test]
+fn stl_trough_is_read_and_errors_name_the_field() {
+    use crate::output::vtk::{trough_triangles, TroughSurface};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("mini.stl");
+    // the mini trough as an ASCII STL, the way the peer's make_trough_stl.py writes it
+    let tris = trough_triangles(&TroughSurface {
+        length: 0.03,
+        width: 0.005,
+        asperity_height: 0.3e-3,
+        tan_alpha: 6.0 / 17.0,
+        tan_beta: 2.0,
+        cover_height: 6e-3,
+        x_offset: 0.0,
+    })
+    .expect("valid trough");
+    let mut text = String::from("solid t\n");
+    for t in &tris {
+        text.push_str("facet normal 0 0 0\n outer loop\n");
+        for v in t {
+            text.push_str(&format!("  vertex {:e} {:e} {:e}\n", v[0], v[1], v[2]));
+        }
+        text.push_str(" endloop\nendfacet\n");
+    }
+    text.push_str("endsolid t\n");
+    std::fs::write(&path, text).expect("write stl");
+    let o = vec![
+        format!("trough.mesh_stl=\"{}\"", path.display()),
+        "fill.count=20".into(),
+        "time.generation_s=0.03".into(),
+        "time.vibration_s=0.0".into(),
+    ];
+    let c = from_str(EMBEDDED_MINI, "mini", &o).expect("valid");
+    let mut sc = crate::scenario::build(&c).expect("mesh trough builds");
+    assert_eq!(sc.sim.world().walls.len(), 1);
+    sc.sim.run_until(0.03).expect("beads fall onto the mesh");
+    // the poured beads rest on the mesh floor, not below it
+    let zmin = sc
+        .sim
+        .world()
+        .particles
+        .pos
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::MAX, f64::min);
+    assert!(zmin > 0.2e-3, "a bead fell through the mesh: z = {zmin}");
+
+    let missing = vec!["trough.mesh_stl=\"/nonexistent/t.stl\"".to_string()];
+    let c = from_str(EMBEDDED_MINI, "mini", &missing).expect("parses");
+    let e = format!(
+        "{:#}",
+        crate::scenario::build(&c).expect_err("missing file")
+    );
+    assert!(e.contains("trough.mesh_stl"), "{e}");
+}

@@ -144,6 +144,8 @@ pub fn validate(c: &SimConfig) -> Result<()> {
         );
     }
 
+    positive(tr.mesh_scale_m, "trough.mesh_scale_m")?;
+
     let f = &c.fill;
     if f.count == 0 {
         bail!("fill.count = 0: at least one bead is needed");
