@@ -41,17 +41,19 @@ impl Outputs {
                 path.display()
             );
         }
-        let snapshots = cfg
-            .output
-            .vtk_every_s
-            .map(|every| Snapshots::create(&out.join("vtk"), every, sc))
-            .transpose()?;
+        // The recording first: its interval is checked there, not by the config's
+        // validation, and a refusal should leave no vtk/ folder behind.
         #[cfg(feature = "rerun")]
         let rrd = rrd
             .map(|path| {
                 let every = cfg.output.rrd_every_s.unwrap_or(DEFAULT_RRD_EVERY_S);
                 rerun_rec::RrdRecorder::create(path, every, sc)
             })
+            .transpose()?;
+        let snapshots = cfg
+            .output
+            .vtk_every_s
+            .map(|every| Snapshots::create(&out.join("vtk"), every, sc))
             .transpose()?;
         Ok(Outputs {
             snapshots,

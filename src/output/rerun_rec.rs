@@ -23,8 +23,11 @@ use std::path::{Path, PathBuf};
 /// The timeline everything is logged on.
 const TIMELINE: &str = "sim_time";
 
+/// Reads one time series' value from a row.
+type Column = fn(&Row) -> f64;
+
 /// The time series logged at every record step: entity path and the row's value.
-const SERIES: [(&str, fn(&Row) -> f64); 5] = [
+const SERIES: [(&str, Column); 5] = [
     ("plots/discharged", |r| r.discharged as f64),
     ("plots/heap_height_mm", |r| r.heap_height_mm),
     ("plots/mean_vx_mm_s", |r| r.mean_vx_mm_s),
@@ -45,9 +48,14 @@ impl RrdRecorder {
     /// Starts a recording saved to `path`, with bead frames every `every` seconds.
     pub fn create(path: &Path, every: f64, sc: &Scenario) -> Result<Self> {
         if !(every.is_finite() && every > 0.0) {
-            bail!("the rerun frame interval must be finite and > 0, got {every}");
+            bail!("output.rrd_every_s (--rrd-every-s) must be finite and > 0, got {every}");
         }
         let ctx = || format!("cannot start the rerun recording {}", path.display());
+        // `--rrd out/x.rrd` may name a folder the run has not made yet.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
         let rec = rerun::RecordingStreamBuilder::new("vibrotwin")
             .save(path)
             .with_context(ctx)?;
