@@ -20,8 +20,14 @@ enum Target {
     Gateway,
 }
 
+/// One fault run at a time: each spawns a host and two simulated devices with 100 ms
+/// deadlines, and eight of them at once on two cores can miss a deadline that the fault
+/// did not cause.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// Runs one setpoint with `fault` injected; returns the outcome and the record.
 async fn run_with(target: Target, fault: Fault) -> (Result<(), BenchError>, RunRecord, bool) {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
     let recipe = bench_support::recipe(&[(0.3, 50.0, 0.8)]);
