@@ -133,7 +133,9 @@ impl SimulationBuilder {
         self
     }
 
-    /// Contacts per parallel batch (0: the default). Results do not depend on it.
+    /// Contacts per parallel batch (0: the default). A batch set below the default also
+    /// forces splitting for blocks too small to pay for it (tests of the parallel path).
+    /// Results do not depend on it.
     pub fn batch_size(&mut self, n: usize) -> &mut Self {
         self.batch = n;
         self

@@ -10,6 +10,10 @@ use crate::world::World;
 use crate::Vec3;
 use rayon::prelude::*;
 
+/// Fewer contacts than this in a block are computed on the calling thread: below it,
+/// waking the pool costs more than it saves.
+pub const PARALLEL_MIN_CONTACTS: usize = 4096;
+
 /// Default contacts per parallel batch. The batch size never depends on the thread
 /// count, and each contact is computed alone, so neither changes a single bit.
 pub const DEFAULT_BATCH: usize = 512;
@@ -35,7 +39,8 @@ fn run_model(
     pool: &rayon::ThreadPool,
 ) {
     let batch = if batch == 0 { DEFAULT_BATCH } else { batch };
-    if contacts.len() > batch && pool.current_num_threads() > 1 {
+    let enough = contacts.len() >= PARALLEL_MIN_CONTACTS || batch < DEFAULT_BATCH;
+    if contacts.len() > batch && enough && pool.current_num_threads() > 1 {
         pool.install(|| {
             contacts
                 .par_chunks_mut(batch)
@@ -101,6 +106,16 @@ fn fresh(
 /// cache between the parts' passes, large enough that dispatch per part is negligible.
 pub const BLOCK: usize = 128;
 
+/// Contacts gathered per block: cache-sized on one thread, large enough to split with
+/// several.
+fn block_size(s: &Scratch, pool: &rayon::ThreadPool) -> usize {
+    if pool.current_num_threads() > 1 {
+        (4 * s.batch.max(1)).max(2 * PARALLEL_MIN_CONTACTS)
+    } else {
+        BLOCK
+    }
+}
+
 /// Runs the model over the gathered pair contacts, stores their history and sums their
 /// forces; then empties the block.
 fn flush_pairs(
@@ -145,11 +160,7 @@ pub fn pair_contacts(
 ) {
     s.contacts.clear();
     s.slots.clear();
-    let block = if pool.current_num_threads() > 1 {
-        BLOCK.max(4 * s.batch.max(1)).max(2048)
-    } else {
-        BLOCK
-    };
+    let block = block_size(s, pool);
     for (k, &[i, j]) in pairs.iter().enumerate() {
         let p = &world.particles;
         let (iu, ju) = (i as usize, j as usize);
@@ -224,11 +235,7 @@ pub fn wall_contacts(
     s.wall_next.stride = hist.stride;
     s.wall_next.keys.clear();
     s.wall_next.data.clear();
-    let block = if pool.current_num_threads() > 1 {
-        BLOCK.max(4 * s.batch.max(1)).max(2048)
-    } else {
-        BLOCK
-    };
+    let block = block_size(s, pool);
     let mut cursor = WallCursor::new(hist);
     for i in 0..world.particles.len() {
         let p = &world.particles;

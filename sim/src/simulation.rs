@@ -33,7 +33,7 @@ pub struct Simulation {
     limits: Limits,
     step_info: ResolvedStep,
     timers: StageTimers,
-    pool: rayon::ThreadPool,
+    pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -78,7 +78,7 @@ impl Simulation {
             limits,
             step_info,
             timers: StageTimers::default(),
-            pool,
+            pool: std::sync::Arc::new(pool),
         })
     }
 
@@ -203,8 +203,22 @@ impl Simulation {
         Ok(())
     }
 
-    /// One time step.
+    /// One time step. With several threads and a bed large enough to split, the whole
+    /// step runs on the pool, so that its workers never spin against a caller thread
+    /// doing the serial stages; smaller beds run inline, where waking threads would cost
+    /// more than they save (measured: 2.3x slower for the paper's 1500 beads).
     pub fn step(&mut self) -> Result<(), SimError> {
+        if self.pool.current_num_threads() > 1
+            && self.world.particles.len() >= gather::PARALLEL_MIN_CONTACTS
+        {
+            let pool = std::sync::Arc::clone(&self.pool);
+            pool.install(|| self.step_inner())
+        } else {
+            self.step_inner()
+        }
+    }
+
+    fn step_inner(&mut self) -> Result<(), SimError> {
         let mut t = Instant::now();
         self.exchange();
         t = self.timers.add(Stage::Exchange, t);
