@@ -23,17 +23,23 @@ fn kick_spin(omega: Vec3, torque: Vec3, resist: f64, h_inv_i: f64) -> Vec3 {
     }
 }
 
+/// Half kick of particle i over h: v += F h/m, omega by torque and spin resistance.
+#[inline(always)]
+fn kick(p: &mut Particles, i: usize, h: f64) {
+    p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
+    p.omega[i] = kick_spin(
+        p.omega[i],
+        p.torque[i],
+        p.spin_resist[i],
+        h * p.inv_inertia[i],
+    );
+}
+
 /// First half: v += F dt/2m, omega likewise, x += v dt.
 pub fn first_half(p: &mut Particles, dt: f64) {
     let h = 0.5 * dt;
     for i in 0..p.len() {
-        p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-        p.omega[i] = kick_spin(
-            p.omega[i],
-            p.torque[i],
-            p.spin_resist[i],
-            h * p.inv_inertia[i],
-        );
+        kick(p, i, h);
         p.pos[i] += p.vel[i] * dt;
     }
 }
@@ -45,13 +51,7 @@ pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> 
     let lim2 = max_speed * max_speed;
     let mut bad = None;
     for i in 0..p.len() {
-        p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-        p.omega[i] = kick_spin(
-            p.omega[i],
-            p.torque[i],
-            p.spin_resist[i],
-            h * p.inv_inertia[i],
-        );
+        kick(p, i, h);
         // NaN fails every comparison, so the speed test catches a NaN velocity; a NaN or
         // infinity anywhere in position or spin makes their sum non-finite.
         let (x, w) = (p.pos[i], p.omega[i]);
