@@ -18,6 +18,9 @@ use crate::timestep::ResolvedStep;
 use crate::world::{Removal, World};
 use std::time::Instant;
 
+/// Beds smaller than this step on the calling thread even when threads are given.
+pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+
 pub struct Simulation {
     world: World,
     model: ContactModel,
@@ -209,7 +212,7 @@ impl Simulation {
     /// more than they save (measured: 2.3x slower for the paper's 1500 beads).
     pub fn step(&mut self) -> Result<(), SimError> {
         if self.pool.current_num_threads() > 1
-            && self.world.particles.len() >= gather::PARALLEL_MIN_CONTACTS
+            && self.world.particles.len() >= PARALLEL_MIN_PARTICLES
         {
             let pool = std::sync::Arc::clone(&self.pool);
             pool.install(|| self.step_inner())

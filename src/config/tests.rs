@@ -119,13 +119,9 @@ fn stl_trough_is_read_and_errors_name_the_field() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("mini.stl");
     // the mini trough as an ASCII STL, the way the peer's make_trough_stl.py writes it
+    let c = from_str(EMBEDDED_MINI, "mini", &[]).expect("valid");
     let tris = trough_triangles(&TroughSurface {
-        length: 0.03,
-        width: 0.005,
-        asperity_height: 0.3e-3,
-        tan_alpha: 6.0 / 17.0,
-        tan_beta: 2.0,
-        cover_height: 6e-3,
+        trough: crate::scenario::trough_of(&c),
         x_offset: 0.0,
     })
     .expect("valid trough");

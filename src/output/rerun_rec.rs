@@ -61,14 +61,8 @@ impl RrdRecorder {
             .with_context(ctx)?;
         rec.log_static("trough", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
             .with_context(ctx)?;
-        let t = &sc.trough;
         let triangles = vtk::trough_triangles(&TroughSurface {
-            length: t.length,
-            width: t.width,
-            asperity_height: t.asperity_height,
-            tan_alpha: t.tan_alpha,
-            tan_beta: t.tan_beta,
-            cover_height: t.cover_height,
+            trough: sc.trough,
             x_offset: 0.0,
         })
         .context("trough surface for the rerun recording")?;

@@ -35,18 +35,12 @@ impl Snapshots {
             bail!("the VTK snapshot interval must be finite and > 0, got {every}");
         }
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let t = &sc.trough;
         Ok(Snapshots {
             dir: dir.to_path_buf(),
             every,
             next: 0,
             surface: TroughSurface {
-                length: t.length,
-                width: t.width,
-                asperity_height: t.asperity_height,
-                tan_alpha: t.tan_alpha,
-                tan_beta: t.tan_beta,
-                cover_height: t.cover_height,
+                trough: sc.trough,
                 x_offset: 0.0,
             },
             written: Vec::new(),

@@ -144,16 +144,8 @@ pub fn write_surface<W: Write>(
 /// y across (side walls at 0 and `width`), z up from the tooth valleys. Metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TroughSurface {
-    pub length: f64,
-    pub width: f64,
-    /// Asperity (tooth) height h.
-    pub asperity_height: f64,
-    /// Slope of the gentle face, rising towards the open end.
-    pub tan_alpha: f64,
-    /// Slope of the steep face.
-    pub tan_beta: f64,
-    /// Height of the cover plate and side walls above the valleys.
-    pub cover_height: f64,
+    /// The engine's trough geometry (the one the simulation runs on).
+    pub trough: sim::wall::Trough,
     /// The trough's current displacement along x (the drive's `A sin(2 pi f t)`).
     pub x_offset: f64,
 }
@@ -178,12 +170,12 @@ pub fn trough_triangles(s: &TroughSurface) -> Result<Vec<Triangle>, VtkError> {
             })
         }
     };
-    let l = pos("length", s.length)?;
-    let w = pos("width", s.width)?;
-    let h = pos("asperity_height", s.asperity_height)?;
-    let rise = h / pos("tan_alpha", s.tan_alpha)?;
-    let fall = h / pos("tan_beta", s.tan_beta)?;
-    let top = pos("cover_height", s.cover_height)?;
+    let l = pos("length", s.trough.length)?;
+    let w = pos("width", s.trough.width)?;
+    let h = pos("asperity_height", s.trough.asperity_height)?;
+    let rise = h / pos("tan_alpha", s.trough.tan_alpha)?;
+    let fall = h / pos("tan_beta", s.trough.tan_beta)?;
+    let top = pos("cover_height", s.trough.cover_height)?;
     if !s.x_offset.is_finite() {
         return Err(VtkError::BadTrough {
             name: "x_offset",
@@ -255,12 +247,14 @@ mod tests {
 
     fn paper_mini(x_offset: f64) -> TroughSurface {
         TroughSurface {
-            length: 0.03,
-            width: 0.005,
-            asperity_height: 0.3e-3,
-            tan_alpha: 6.0 / 17.0,
-            tan_beta: 2.0,
-            cover_height: 6e-3,
+            trough: sim::wall::Trough {
+                length: 0.03,
+                width: 0.005,
+                asperity_height: 0.3e-3,
+                tan_alpha: 6.0 / 17.0,
+                tan_beta: 2.0,
+                cover_height: 6e-3,
+            },
             x_offset,
         }
     }
@@ -377,10 +371,8 @@ mod tests {
             t[0]
         );
         // A 30.5 mm trough has a flat tail: 2 triangles more.
-        let s = TroughSurface {
-            length: 0.0305,
-            ..paper_mini(0.0)
-        };
+        let mut s = paper_mini(0.0);
+        s.trough.length = 0.0305;
         assert_eq!(trough_triangles(&s).expect("valid").len(), 130);
         // The offset shifts every x and nothing else.
         let moved = trough_triangles(&paper_mini(2e-4)).expect("valid");
@@ -399,19 +391,15 @@ mod tests {
 
     #[test]
     fn bad_trough_parameters_are_errors() {
+        let with = |f: fn(&mut TroughSurface)| {
+            let mut s = paper_mini(0.0);
+            f(&mut s);
+            s
+        };
         for s in [
-            TroughSurface {
-                tan_alpha: 0.0,
-                ..paper_mini(0.0)
-            },
-            TroughSurface {
-                x_offset: f64::INFINITY,
-                ..paper_mini(0.0)
-            },
-            TroughSurface {
-                asperity_height: 1e-30,
-                ..paper_mini(0.0)
-            },
+            with(|s| s.trough.tan_alpha = 0.0),
+            with(|s| s.x_offset = f64::INFINITY),
+            with(|s| s.trough.asperity_height = 1e-30),
         ] {
             assert!(matches!(
                 trough_triangles(&s),
