@@ -94,9 +94,12 @@ pub fn measure(
     let stages = vec![
         ("neighbour search".to_string(), per(Stage::NeighborSearch)),
         ("pair contacts".to_string(), per(Stage::PairContacts)),
-        ("wall contacts".to_string(), per(Stage::WallContacts)),
         (
-            "integration".to_string(),
+            "wall contacts, force sums, second kick (one pass)".to_string(),
+            per(Stage::WallContacts),
+        ),
+        (
+            "first kick and drift, state check".to_string(),
             per(Stage::IntegrateFirst) + per(Stage::IntegrateSecond) + per(Stage::BodyForces),
         ),
         (

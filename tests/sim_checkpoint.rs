@@ -29,6 +29,7 @@ fn opts(dir: &std::path::Path, stop_at: Option<f64>) -> RunOptions {
         checkpoint_every_s: Some(0.01),
         stop_at_s: stop_at,
         rrd: None,
+        resume_threads: None,
     }
 }
 

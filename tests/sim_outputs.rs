@@ -29,6 +29,7 @@ fn run_tiny(out: &Path, rrd: Option<&Path>) -> anyhow::Result<runner::Outcome> {
         rrd: rrd.map(Path::to_path_buf),
         checkpoint_every_s: None,
         stop_at_s: None,
+        resume_threads: None,
     };
     runner::run(&cfg, sc, &opts)
 }

@@ -28,6 +28,7 @@ pub struct SimulationBuilder {
     skin: Option<f64>,
     threads: usize,
     batch: usize,
+    fused: bool,
     limits: Limits,
 }
 
@@ -58,6 +59,7 @@ impl SimulationBuilder {
             skin: None,
             threads: 1,
             batch: 0,
+            fused: true,
             limits: Limits::default(),
         }
     }
@@ -133,11 +135,20 @@ impl SimulationBuilder {
         self
     }
 
-    /// Contacts per parallel batch (0: the default). A batch set below the default also
-    /// forces splitting for blocks too small to pay for it (tests of the parallel path).
+    /// Pairs per parallel chunk (0: the list split evenly over the threads). A size set
+    /// here also splits lists too small to pay for it (tests of the parallel path).
     /// Results do not depend on it.
     pub fn batch_size(&mut self, n: usize) -> &mut Self {
         self.batch = n;
+        self
+    }
+
+    /// Whether to take the engine's short cuts (default): a fused kernel for a model
+    /// that has one, and looking only at the walls a bead can reach. Off, every model
+    /// runs part by part and every wall is asked about every bead. Results are the same
+    /// bits either way; this is for checking that, and for profiling.
+    pub fn short_cuts(&mut self, on: bool) -> &mut Self {
+        self.fused = on;
         self
     }
 
@@ -150,7 +161,10 @@ impl SimulationBuilder {
     pub fn build(self) -> Result<Simulation, SimError> {
         let mut materials = self.materials;
         materials.finalize()?;
-        let model = ContactModel::from_spec(&self.model)?;
+        let mut model = ContactModel::from_spec(&self.model)?;
+        if !self.fused {
+            model = model.unfused();
+        }
         let mat = |id: MaterialId, field: &str| {
             materials
                 .material(id)
@@ -233,6 +247,7 @@ impl SimulationBuilder {
             self.threads,
         )?;
         sim.set_batch(self.batch);
+        sim.set_cull_walls(self.fused);
         Ok(sim)
     }
 }

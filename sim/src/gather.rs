@@ -1,168 +1,271 @@
-//! The contact stages: find touching pairs and wall overlaps, fill [`Contact`]s with
-//! geometry, relative motion and history, run the contact model over them (in parallel
-//! batches; each contact is independent, so threads cannot change the result), store the
-//! history back, and sum the forces onto particles in a fixed order.
+//! The pair-contact stage: over the Verlet list, find the touching pairs, run the
+//! contact kernel on each and keep its output in the pair's slot; and the per-particle
+//! index ([`Adjacency`]) through which the bead pass later sums those outputs.
+//!
+//! Threads split the pair list into chunks, each writing only its own slots, and a
+//! particle's sum runs over its pairs in list order whatever the chunks were: results are
+//! the same bits for any thread count (no float atomics, no order that depends on timing).
 
-use crate::contact::{Contact, ContactModel, PartContext, MAX_HISTORY};
-use crate::history::{History, PairHistory, WallCursor, WallHistory, WallKey};
-use crate::wall::WallHit;
-use crate::world::World;
+use crate::contact::kernel::{Block, Geometry, Kernel, Output};
+use crate::contact::PartContext;
+use crate::history::{History, PairHistory};
+use crate::material::{MaterialId, MaterialTable};
+use crate::particles::Particles;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Fewer contacts than this in a block are computed on the calling thread: below it,
-/// waking the pool costs more than it saves.
-pub const PARALLEL_MIN_CONTACTS: usize = 4096;
+/// Default pairs per parallel chunk. Results do not depend on it.
+pub const DEFAULT_BATCH: usize = 2048;
 
-/// Default contacts per parallel batch. The batch size never depends on the thread
-/// count, and each contact is computed alone, so neither changes a single bit.
-pub const DEFAULT_BATCH: usize = 512;
-
-/// Scratch reused from step to step.
-#[derive(Debug, Default)]
-pub struct Scratch {
-    pub contacts: Vec<Contact>,
-    pub slots: Vec<u32>,
-    pub hits: Vec<WallHit>,
-    pub wall_next: WallHistory,
-    /// Largest overlap / radius seen in the last evaluation, and which particle.
-    pub worst_overlap: (f64, u64),
-    /// Contacts per parallel batch (0 means [`DEFAULT_BATCH`]).
-    pub batch: usize,
+/// Largest overlap / radius seen, and which particle (by id); the first one in stage
+/// order wins ties, so it does not depend on threads.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Worst {
+    pub fraction: f64,
+    pub id: u64,
 }
 
-fn run_model(
-    model: &ContactModel,
-    ctx: &PartContext<'_>,
-    contacts: &mut [Contact],
-    batch: usize,
-    pool: &rayon::ThreadPool,
-) {
-    let batch = if batch == 0 { DEFAULT_BATCH } else { batch };
-    let enough = contacts.len() >= PARALLEL_MIN_CONTACTS || batch < DEFAULT_BATCH;
-    if contacts.len() > batch && enough && pool.current_num_threads() > 1 {
-        pool.install(|| {
-            contacts
-                .par_chunks_mut(batch)
-                .for_each(|c| model.apply(ctx, c))
-        });
-    } else {
-        model.apply(ctx, contacts);
+impl Worst {
+    #[inline(always)]
+    pub fn see(&mut self, fraction: f64, id: u64) {
+        if fraction > self.fraction {
+            *self = Worst { fraction, id };
+        }
+    }
+
+    /// Combines with a later stage or chunk.
+    pub fn then(self, later: Worst) -> Worst {
+        if later.fraction > self.fraction {
+            later
+        } else {
+            self
+        }
     }
 }
 
-/// Zeroes forces, torques and spin resistance before the contact stages.
-pub fn clear_forces(world: &mut World) {
-    let p = &mut world.particles;
-    p.force.iter_mut().for_each(|f| *f = Vec3::zeros());
-    p.torque.iter_mut().for_each(|f| *f = Vec3::zeros());
-    p.spin_resist.iter_mut().for_each(|f| *f = 0.0);
+/// For each particle, its entries in the pair list, in list order: `(k << 1) | second`,
+/// where `second` is 1 if the particle is the pair's j.
+#[derive(Debug, Clone, Default)]
+pub struct Adjacency {
+    pub start: Vec<u32>,
+    pub entries: Vec<u32>,
+    count: Vec<u32>,
 }
 
-/// A contact with its geometry and motion set and every output zeroed.
-#[inline]
+impl Adjacency {
+    /// Rebuilds the index for `n` particles from a pair list.
+    pub fn build(&mut self, n: usize, pairs: &[[u32; 2]]) {
+        self.count.clear();
+        self.count.resize(n + 1, 0);
+        for &[i, j] in pairs {
+            self.count[i as usize + 1] += 1;
+            self.count[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.count[k + 1] += self.count[k];
+        }
+        self.start.clear();
+        self.start.extend_from_slice(&self.count);
+        self.entries.clear();
+        self.entries.resize(2 * pairs.len(), 0);
+        // filling in increasing k keeps each particle's entries in list order
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            let e = (k as u32) << 1;
+            let (i, j) = (i as usize, j as usize);
+            self.entries[self.count[i] as usize] = e;
+            self.count[i] += 1;
+            self.entries[self.count[j] as usize] = e | 1;
+            self.count[j] += 1;
+        }
+    }
+
+    /// The entries of particle i.
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+}
+
+/// What the pair stage reads.
+pub struct PairInputs<'a> {
+    pub id: &'a [u64],
+    pub pos: &'a [Vec3],
+    pub vel: &'a [Vec3],
+    pub omega: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub material: &'a [MaterialId],
+    pub materials: &'a MaterialTable,
+    pub ctx: PartContext<'a>,
+    pub pairs: &'a [[u32; 2]],
+}
+
+/// Per-particle sums the serial pair stage adds its outputs to directly (zeroed by the
+/// caller), in list order: the same sums, bit for bit, as the bead pass forms from
+/// [`Adjacency`] when the stage runs in chunks.
+pub struct Sums<'a> {
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+    pub spin: &'a mut [f64],
+}
+
+impl<'a> PairInputs<'a> {
+    /// Splits the particles into what the stage reads and the sums it may add to.
+    pub fn split(
+        p: &'a mut Particles,
+        materials: &'a MaterialTable,
+        ctx: PartContext<'a>,
+        pairs: &'a [[u32; 2]],
+    ) -> (Self, Sums<'a>) {
+        let Particles {
+            id,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            spin_resist,
+            radius,
+            mass,
+            material,
+            ..
+        } = p;
+        (
+            PairInputs {
+                id,
+                pos,
+                vel,
+                omega,
+                radius,
+                mass,
+                material,
+                materials,
+                ctx,
+                pairs,
+            },
+            Sums {
+                force,
+                torque,
+                spin: spin_resist,
+            },
+        )
+    }
+}
+
+/// Runs the kernel over every listed pair; afterwards `hist.touching[k]` says whether
+/// pair k touches this step. With `sums` (one thread) the outputs are added to them;
+/// without, the list runs in chunks of `batch` pairs and `out[k]` holds pair k's output
+/// for the bead pass to sum. `blocks` holds one reusable block per chunk.
 #[allow(clippy::too_many_arguments)]
-fn fresh(
-    i: u32,
-    j: u32,
-    is_wall: bool,
-    pair: u32,
-    n: Vec3,
-    overlap: f64,
-    r_eff: f64,
-    m_eff: f64,
-    r_i: f64,
-    r_j: f64,
-    vrel: Vec3,
-    history: History,
-) -> Contact {
-    let vn = vrel.dot(&n);
-    Contact {
-        i,
-        j,
-        is_wall,
-        pair,
-        n,
-        overlap,
-        r_eff,
-        m_eff,
-        r_i,
-        r_j,
-        vn,
-        vt: vrel - n * vn,
-        fn_total: 0.0,
-        fn_elastic: 0.0,
-        sqrt_rd: 0.0,
-        ft: Vec3::zeros(),
-        torque_i: Vec3::zeros(),
-        torque_j: Vec3::zeros(),
-        spin_resist_i: 0.0,
-        spin_resist_j: 0.0,
-        history,
-    }
-}
-
-/// Contacts gathered before the model runs over them: small enough to stay in the L1/L2
-/// cache between the parts' passes, large enough that dispatch per part is negligible.
-pub const BLOCK: usize = 128;
-
-/// Contacts gathered per block: cache-sized on one thread, large enough to split with
-/// several.
-fn block_size(s: &Scratch, pool: &rayon::ThreadPool) -> usize {
-    if pool.current_num_threads() > 1 {
-        (4 * s.batch.max(1)).max(2 * PARALLEL_MIN_CONTACTS)
-    } else {
-        BLOCK
-    }
-}
-
-/// Runs the model over the gathered pair contacts, stores their history and sums their
-/// forces; then empties the block.
-fn flush_pairs(
-    world: &mut World,
+pub fn pair_contacts<K: Kernel>(
+    kernel: &K,
+    inp: &PairInputs<'_>,
     hist: &mut PairHistory,
-    model: &ContactModel,
-    s: &mut Scratch,
-    pool: &rayon::ThreadPool,
-) {
-    let ctx = PartContext {
-        dt: world.dt,
-        pairs: world.materials.params(),
-    };
-    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
-    let p = &mut world.particles;
-    for (c, &k) in s.contacts.iter().zip(&s.slots) {
-        let k = k as usize;
-        hist.data[k] = c.history;
-        hist.touching[k] = true;
-        let f = c.ft - c.n * c.fn_total;
-        let (i, j) = (c.i as usize, c.j as usize);
-        p.force[i] += f;
-        p.force[j] -= f;
-        p.torque[i] += c.torque_i;
-        p.torque[j] += c.torque_j;
-        p.spin_resist[i] += c.spin_resist_i;
-        p.spin_resist[j] += c.spin_resist_j;
+    out: &mut Vec<Output>,
+    blocks: &mut Vec<Box<Block>>,
+    batch: usize,
+    sums: Option<Sums<'_>>,
+) -> Worst {
+    let n = inp.pairs.len();
+    if blocks.is_empty() {
+        blocks.push(Block::new(hist.stride));
     }
-    s.contacts.clear();
-    s.slots.clear();
+    if let Some(mut sums) = sums {
+        return pair_chunk(
+            kernel,
+            inp,
+            0,
+            &mut hist.data,
+            &mut hist.touching,
+            Target::Sums(&mut sums),
+            &mut blocks[0],
+        );
+    }
+    if out.len() != n {
+        out.resize(n, Output::default());
+    }
+    let batch = batch.max(1);
+    let chunks = n.div_ceil(batch).max(1);
+    if blocks.len() < chunks {
+        blocks.resize_with(chunks, || Block::new(hist.stride));
+    }
+    hist.data
+        .par_chunks_mut(batch)
+        .zip(hist.touching.par_chunks_mut(batch))
+        .zip(out.par_chunks_mut(batch))
+        .zip(blocks.par_iter_mut())
+        .enumerate()
+        .map(|(c, (((data, touching), out), block))| {
+            pair_chunk(
+                kernel,
+                inp,
+                c * batch,
+                data,
+                touching,
+                Target::Slots(out),
+                block,
+            )
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(Worst::default(), Worst::then)
 }
 
-/// Particle-particle contacts over the Verlet list, in blocks of [`BLOCK`] (or the
-/// parallel batch size, when larger).
-pub fn pair_contacts(
-    world: &mut World,
-    pairs: &[[u32; 2]],
-    hist: &mut PairHistory,
-    model: &ContactModel,
-    s: &mut Scratch,
-    pool: &rayon::ThreadPool,
+/// Where a chunk's outputs go.
+enum Target<'s, 'a> {
+    /// Added to the particles' sums (one chunk only).
+    Sums(&'s mut Sums<'a>),
+    /// Kept per pair, indexed like the chunk's slice of the list.
+    Slots(&'s mut [Output]),
+}
+
+/// Runs the kernel over a full (or last) block and stores its results.
+#[inline(always)]
+fn flush<K: Kernel>(
+    kernel: &K,
+    ctx: &PartContext<'_>,
+    b: &mut Block,
+    data: &mut [History],
+    out: &mut Target<'_, '_>,
 ) {
-    s.contacts.clear();
-    s.slots.clear();
-    let block = block_size(s, pool);
+    kernel.run(ctx, b);
+    for q in 0..b.len {
+        let k = b.slot[q] as usize;
+        let o = b.output(q);
+        match out {
+            Target::Sums(s) => {
+                let (i, j) = (b.i[q] as usize, b.j[q] as usize);
+                s.force[i] += o.force;
+                s.force[j] -= o.force;
+                s.torque[i] += o.torque_i;
+                s.torque[j] += o.torque_j;
+                s.spin[i] += o.spin_i;
+                s.spin[j] += o.spin_j;
+            }
+            Target::Slots(slots) => slots[k] = o,
+        }
+        b.history_into(q, &mut data[k]);
+    }
+    b.len = 0;
+}
+
+/// Pairs `first..first + data.len()` of the list.
+#[inline(always)]
+fn pair_chunk<K: Kernel>(
+    kernel: &K,
+    inp: &PairInputs<'_>,
+    first: usize,
+    data: &mut [History],
+    touching: &mut [bool],
+    mut out: Target<'_, '_>,
+    block: &mut Block,
+) -> Worst {
+    let p = inp;
+    let params = inp.ctx.pairs;
+    let mut worst = Worst::default();
+    let pairs = &inp.pairs[first..first + data.len()];
+    block.len = 0;
     for (k, &[i, j]) in pairs.iter().enumerate() {
-        let p = &world.particles;
         let (iu, ju) = (i as usize, j as usize);
         let d = p.pos[ju] - p.pos[iu];
         let (ri, rj) = (p.radius[iu], p.radius[ju]);
@@ -170,15 +273,16 @@ pub fn pair_contacts(
         let dist2 = d.norm_squared();
         if dist2 < rs * rs && dist2 > 0.0 {
             let dist = dist2.sqrt();
-            let n = d / dist;
+            let n = d * (1.0 / dist);
             let vrel = p.vel[iu] - p.vel[ju] + (p.omega[iu] * ri + p.omega[ju] * rj).cross(&n);
             let overlap = rs - dist;
             let (mi, mj) = (p.mass[iu], p.mass[ju]);
-            s.contacts.push(fresh(
+            let pair = inp.materials.pair_index(p.material[iu], p.material[ju]);
+            let g = Geometry::new(
                 i,
                 j,
                 false,
-                world.materials.pair_index(p.material[iu], p.material[ju]),
+                pair,
                 n,
                 overlap,
                 ri * rj / rs,
@@ -186,98 +290,61 @@ pub fn pair_contacts(
                 ri,
                 rj,
                 vrel,
-                hist.data[k],
-            ));
-            s.slots.push(k as u32);
-            let f = overlap / ri.min(rj);
-            if f > s.worst_overlap.0 {
-                s.worst_overlap = (f, p.id[iu]);
+            );
+            block.push(k as u32, &g, &params[pair as usize], &data[k]);
+            touching[k] = true;
+            worst.see(overlap / ri.min(rj), p.id[iu]);
+            if block.is_full() {
+                flush(kernel, &inp.ctx, block, data, &mut out);
             }
-            if s.contacts.len() == block {
-                flush_pairs(world, hist, model, s, pool);
-            }
-        } else if hist.touching[k] {
-            hist.clear_slot(k);
+        } else if touching[k] {
+            data[k] = [0.0; crate::contact::MAX_HISTORY];
+            touching[k] = false;
         }
     }
-    flush_pairs(world, hist, model, s, pool);
+    flush(kernel, &inp.ctx, block, data, &mut out);
+    worst
 }
 
-/// Runs the model over the gathered wall contacts, keeps their history for the next step
-/// and sums their forces; then empties the block.
-fn flush_walls(world: &mut World, model: &ContactModel, s: &mut Scratch, pool: &rayon::ThreadPool) {
-    let ctx = PartContext {
-        dt: world.dt,
-        pairs: world.materials.params(),
-    };
-    run_model(model, &ctx, &mut s.contacts, s.batch, pool);
-    let p = &mut world.particles;
-    for c in &s.contacts {
-        s.wall_next.data.push(c.history);
-        let i = c.i as usize;
-        p.force[i] += c.ft - c.n * c.fn_total;
-        p.torque[i] += c.torque_i;
-        p.spin_resist[i] += c.spin_resist_i;
-    }
-    s.contacts.clear();
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// Particle-wall contacts; every wall is asked for every particle (walls are few, and
-/// each answers in O(1) or through its own grid).
-pub fn wall_contacts(
-    world: &mut World,
-    hist: &mut WallHistory,
-    model: &ContactModel,
-    s: &mut Scratch,
-    pool: &rayon::ThreadPool,
-) {
-    s.contacts.clear();
-    s.wall_next.stride = hist.stride;
-    s.wall_next.keys.clear();
-    s.wall_next.data.clear();
-    let block = block_size(s, pool);
-    let mut cursor = WallCursor::new(hist);
-    for i in 0..world.particles.len() {
-        let p = &world.particles;
-        let (pos, r) = (p.pos[i], p.radius[i]);
-        for (w, wall) in world.walls.iter().enumerate() {
-            let body = &world.bodies[wall.body];
-            s.hits.clear();
-            wall.shape.hits(pos - body.disp, r, &mut s.hits);
-            for h in &s.hits {
-                let n = h.normal;
-                let vrel = p.vel[i] - body.vel + (p.omega[i] * r).cross(&n);
-                let key = WallKey {
-                    particle: i as u32,
-                    wall: w as u32,
-                    feature: h.feature,
-                };
-                let history = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
-                s.contacts.push(fresh(
-                    i as u32,
-                    w as u32,
-                    true,
-                    world.materials.pair_index(p.material[i], wall.material),
-                    n,
-                    h.overlap,
-                    r,
-                    p.mass[i],
-                    r,
-                    0.0,
-                    vrel,
-                    history,
-                ));
-                s.wall_next.keys.push(key);
-                let f = h.overlap / r;
-                if f > s.worst_overlap.0 {
-                    s.worst_overlap = (f, p.id[i]);
-                }
-            }
-        }
-        if s.contacts.len() >= block {
-            flush_walls(world, model, s, pool);
-        }
+    #[test]
+    fn adjacency_lists_each_particles_pairs_in_list_order() {
+        let pairs = [[0, 1], [0, 3], [1, 2], [1, 3], [2, 3]];
+        let mut a = Adjacency::default();
+        a.build(4, &pairs);
+        // entry = pair index * 2, plus 1 where the particle is the pair's j
+        assert_eq!(a.of(0), &[0, 2]);
+        assert_eq!(a.of(1), &[1, 4, 6]);
+        assert_eq!(a.of(3), &[3, 7, 9]);
+        let mut none = Adjacency::default();
+        none.build(3, &[]);
+        assert!(none.of(2).is_empty());
     }
-    flush_walls(world, model, s, pool);
-    std::mem::swap(hist, &mut s.wall_next);
+
+    #[test]
+    fn worst_keeps_the_first_of_equal_overlaps() {
+        let mut w = Worst::default();
+        w.see(0.1, 5);
+        w.see(0.1, 6);
+        assert_eq!(w.id, 5);
+        assert_eq!(
+            w.then(Worst {
+                fraction: 0.1,
+                id: 9
+            })
+            .id,
+            5
+        );
+        assert_eq!(
+            w.then(Worst {
+                fraction: 0.2,
+                id: 9
+            })
+            .id,
+            9
+        );
+    }
 }

@@ -131,6 +131,12 @@ impl<'a> WallCursor<'a> {
         WallCursor { hist, k: 0 }
     }
 
+    /// A cursor for keys of particles `first` and above.
+    pub fn starting_at(hist: &'a WallHistory, first: u32) -> Self {
+        let k = hist.keys.partition_point(|key| key.particle < first);
+        WallCursor { hist, k }
+    }
+
     /// The stored history of `key`, if it was in contact last step.
     pub fn find(&mut self, key: WallKey) -> Option<&'a History> {
         let keys = &self.hist.keys;

@@ -23,16 +23,125 @@ fn kick_spin(omega: Vec3, torque: Vec3, resist: f64, h_inv_i: f64) -> Vec3 {
     }
 }
 
-/// Half kick of particle i over h: v += F h/m, omega by torque and spin resistance.
+/// Half kick over h of one particle: v += F h/m, omega by torque and spin resistance.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn kick_one(
+    v: &mut Vec3,
+    w: &mut Vec3,
+    force: Vec3,
+    torque: Vec3,
+    resist: f64,
+    h: f64,
+    inv_mass: f64,
+    inv_inertia: f64,
+) {
+    *v += force * (h * inv_mass);
+    *w = kick_spin(*w, torque, resist, h * inv_inertia);
+}
+
+/// Half kick of particle i over h.
 #[inline(always)]
 fn kick(p: &mut Particles, i: usize, h: f64) {
-    p.vel[i] += p.force[i] * (h * p.inv_mass[i]);
-    p.omega[i] = kick_spin(
-        p.omega[i],
+    let (mut v, mut w) = (p.vel[i], p.omega[i]);
+    kick_one(
+        &mut v,
+        &mut w,
+        p.force[i],
         p.torque[i],
         p.spin_resist[i],
-        h * p.inv_inertia[i],
+        h,
+        p.inv_mass[i],
+        p.inv_inertia[i],
     );
+    p.vel[i] = v;
+    p.omega[i] = w;
+}
+
+/// Whether a particle's state is finite and not faster than sqrt(lim2).
+#[inline(always)]
+pub(crate) fn sane(x: Vec3, v: Vec3, w: Vec3, lim2: f64) -> bool {
+    // NaN fails every comparison, so the speed test catches a NaN velocity; a NaN or
+    // infinity anywhere in position or spin makes their sum non-finite.
+    v.norm_squared() <= lim2 && (x.x + x.y + x.z + w.x + w.y + w.z).is_finite()
+}
+
+/// First half with the neighbour-list check fused in: kicks and drifts every particle,
+/// zeroes its force, torque and spin resistance for the next evaluation, and returns
+/// whether one has moved more than sqrt(lim2) from `ref_pos` (not checked when `ref_pos`
+/// is not one per particle). Threads take `chunks` contiguous chunks;
+/// each particle is computed alone, so the result does not depend on them.
+pub fn first_half_moved(
+    p: &mut Particles,
+    dt: f64,
+    ref_pos: &[Vec3],
+    lim2: f64,
+    chunks: usize,
+) -> bool {
+    let Particles {
+        pos,
+        vel,
+        omega,
+        force,
+        torque,
+        spin_resist,
+        inv_mass,
+        inv_inertia,
+        ..
+    } = p;
+    let n = pos.len();
+    let check = ref_pos.len() == n;
+    let h = 0.5 * dt;
+    let run = |first: usize,
+               pos: &mut [Vec3],
+               vel: &mut [Vec3],
+               omega: &mut [Vec3],
+               force: &mut [Vec3],
+               torque: &mut [Vec3],
+               spin: &mut [f64]| {
+        let mut moved = false;
+        for li in 0..pos.len() {
+            let i = first + li;
+            let (mut v, mut w) = (vel[li], omega[li]);
+            kick_one(
+                &mut v,
+                &mut w,
+                force[li],
+                torque[li],
+                spin[li],
+                h,
+                inv_mass[i],
+                inv_inertia[i],
+            );
+            force[li] = Vec3::zeros();
+            torque[li] = Vec3::zeros();
+            spin[li] = 0.0;
+            vel[li] = v;
+            omega[li] = w;
+            pos[li] += v * dt;
+            if check && (pos[li] - ref_pos[i]).norm_squared() > lim2 {
+                moved = true;
+            }
+        }
+        moved
+    };
+    let chunks = chunks.clamp(1, n.max(1));
+    if chunks == 1 {
+        return run(0, pos, vel, omega, force, torque, spin_resist);
+    }
+    use rayon::prelude::*;
+    let len = n.div_ceil(chunks).max(1);
+    pos.par_chunks_mut(len)
+        .zip(vel.par_chunks_mut(len))
+        .zip(omega.par_chunks_mut(len))
+        .zip(force.par_chunks_mut(len))
+        .zip(torque.par_chunks_mut(len))
+        .zip(spin_resist.par_chunks_mut(len))
+        .enumerate()
+        .map(|(c, (((((pos, vel), omega), force), torque), spin))| {
+            run(c * len, pos, vel, omega, force, torque, spin)
+        })
+        .reduce(|| false, |a, b| a || b)
 }
 
 /// First half: v += F dt/2m, omega likewise, x += v dt.
@@ -52,11 +161,7 @@ pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> 
     let mut bad = None;
     for i in 0..p.len() {
         kick(p, i, h);
-        // NaN fails every comparison, so the speed test catches a NaN velocity; a NaN or
-        // infinity anywhere in position or spin makes their sum non-finite.
-        let (x, w) = (p.pos[i], p.omega[i]);
-        let ok = p.vel[i].norm_squared() <= lim2 && (x.x + x.y + x.z + w.x + w.y + w.z).is_finite();
-        if !ok && bad.is_none() {
+        if !sane(p.pos[i], p.vel[i], p.omega[i], lim2) && bad.is_none() {
             bad = Some(i);
         }
     }

@@ -5,6 +5,7 @@
 //! The engine works in SI units throughout and never parses files: the host turns configs
 //! into the types here. Start with [`SimulationBuilder`].
 
+pub mod bead_pass;
 pub mod builder;
 pub mod checkpoint;
 pub mod contact;

@@ -76,6 +76,36 @@ pub struct PairParams {
     pub restitution: f64,
     pub friction: f64,
     pub rolling_friction: f64,
+    /// -2 sqrt(5/6) beta sqrt(2 E*): the normal damping force is this times
+    /// sqrt(sqrt(R* delta) m*) v_n (eq. 3 with S_n = 2 E* sqrt(R* delta)).
+    pub damp_n: f64,
+    /// -2 sqrt(5/6) beta sqrt(8 G*): the tangential damping coefficient is this times
+    /// sqrt(sqrt(R* delta) m*) (eq. 4a with S_t = 8 G* sqrt(R* delta)).
+    pub damp_t: f64,
+}
+
+impl PairParams {
+    /// The parameters of a pair from its equivalent moduli and coefficients.
+    pub fn derive(
+        e_star: f64,
+        g_star: f64,
+        restitution: f64,
+        friction: f64,
+        rolling_friction: f64,
+    ) -> Self {
+        let beta = damping_beta(restitution);
+        let f = crate::contact::DAMPING_FACTOR * beta;
+        PairParams {
+            e_star,
+            g_star,
+            beta,
+            restitution,
+            friction,
+            rolling_friction,
+            damp_n: f * (2.0 * e_star).sqrt(),
+            damp_t: f * (8.0 * g_star).sqrt(),
+        }
+    }
 }
 
 /// All materials of a simulation and the dense table of their pair parameters.
@@ -176,14 +206,13 @@ impl MaterialTable {
                 let e_star = 1.0 / ((1.0 - n1 * n1) / e1 + (1.0 - n2 * n2) / e2);
                 let g_star =
                     1.0 / (2.0 * (2.0 - n1) * (1.0 + n1) / e1 + 2.0 * (2.0 - n2) * (1.0 + n2) / e2);
-                params.push(PairParams {
+                params.push(PairParams::derive(
                     e_star,
                     g_star,
-                    beta: damping_beta(c.restitution),
-                    restitution: c.restitution,
-                    friction: c.friction,
-                    rolling_friction: c.rolling_friction,
-                });
+                    c.restitution,
+                    c.friction,
+                    c.rolling_friction,
+                ));
             }
         }
         self.params = params;

@@ -42,12 +42,27 @@ impl NeighborList {
         self.forced = true;
     }
 
+    /// Positions at the last build.
+    pub fn ref_pos(&self) -> &[Vec3] {
+        &self.ref_pos
+    }
+
+    /// Squared distance a particle may move before the list must be rebuilt.
+    pub fn move_limit2(&self) -> f64 {
+        0.25 * self.skin * self.skin
+    }
+
+    /// Whether a rebuild is due whatever the particles did (forced, or the count changed).
+    pub fn must_rebuild(&self, n: usize) -> bool {
+        self.forced || n != self.ref_pos.len()
+    }
+
     /// Whether some particle has moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
         if self.forced || pos.len() != self.ref_pos.len() {
             return true;
         }
-        let lim2 = 0.25 * self.skin * self.skin;
+        let lim2 = self.move_limit2();
         pos.iter()
             .zip(&self.ref_pos)
             .any(|(p, q)| (p - q).norm_squared() > lim2)

@@ -8,14 +8,18 @@ use std::time::{Duration, Instant};
 pub enum Stage {
     /// Insertion and removal (sinks).
     Exchange,
-    /// First half kick and drift.
+    /// First half kick and drift, with the neighbour-list displacement check.
     IntegrateFirst,
     WallMotion,
     NeighborSearch,
+    /// Pair contacts over the Verlet list (and, on one thread, their force sums).
     PairContacts,
+    /// One pass per bead: its pair-force sum (with threads), its wall contacts, gravity
+    /// and, without body forces, the second half kick.
     WallContacts,
     BodyForces,
-    /// Second half kick and the state check.
+    /// The state check, and the second half kick when body forces run after the wall
+    /// pass (otherwise the kick is part of [`Stage::WallContacts`]).
     IntegrateSecond,
     Observers,
 }
@@ -36,13 +40,13 @@ impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::Exchange => "exchange",
-            Stage::IntegrateFirst => "integrate (first half)",
+            Stage::IntegrateFirst => "first kick, drift, list check",
             Stage::WallMotion => "wall motion",
             Stage::NeighborSearch => "neighbour search",
             Stage::PairContacts => "pair contacts",
-            Stage::WallContacts => "wall contacts",
+            Stage::WallContacts => "wall contacts, force sums, second kick",
             Stage::BodyForces => "body forces",
-            Stage::IntegrateSecond => "integrate (second half)",
+            Stage::IntegrateSecond => "state check (second kick with body forces)",
             Stage::Observers => "observers",
         }
     }

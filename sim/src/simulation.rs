@@ -3,10 +3,13 @@
 //! exchange -> integrate (first half) -> wall motion -> neighbour search -> pair contacts
 //! -> wall contacts -> body forces -> integrate (second half) -> observers.
 
+use crate::bead_pass::{self, BeadInputs, ChunkScratch};
 use crate::checkpoint::State;
-use crate::contact::ContactModel;
+use crate::contact::hertz_mindlin_type_a::HertzMindlinTypeA;
+use crate::contact::kernel::{Fused, Generic, Kernel, Output};
+use crate::contact::{ContactModel, PartContext};
 use crate::error::SimError;
-use crate::gather::{self, Scratch};
+use crate::gather::{self, Adjacency, PairInputs, DEFAULT_BATCH};
 use crate::history::{remap_pairs, PairHistory, WallHistory};
 use crate::hooks::{BodyForce, Observer};
 use crate::insertion::Inserter;
@@ -18,18 +21,40 @@ use crate::timestep::ResolvedStep;
 use crate::world::{Removal, World};
 use std::time::Instant;
 
-/// Beds smaller than this step on the calling thread even when threads are given.
+/// Beds smaller than this step on one thread even when threads are given: below it the
+/// threads' hand-offs cost more than they save (the paper's 1500 beads ran 1.9x slower
+/// on two threads than on one, see docs/PERFORMANCE.md). A stretch of steps that starts
+/// below it stays on one thread to its end.
 pub const PARALLEL_MIN_PARTICLES: usize = 4096;
 
 pub struct Simulation {
     world: World,
-    model: ContactModel,
+    model: std::sync::Arc<ContactModel>,
     neighbors: NeighborList,
     pair_hist: PairHistory,
     pair_spare: PairHistory,
     old_pairs: Vec<[u32; 2]>,
+    /// Each listed pair's contact output of this step (valid where it touches).
+    pair_out: Vec<Output>,
+    pair_blocks: Vec<Box<crate::contact::kernel::Block>>,
+    adjacency: Adjacency,
+    /// The adjacency no longer matches the pair list.
+    adj_dirty: bool,
+    /// Per bead, the walls it may touch; made again when `near_dirty` or a body has
+    /// moved too far from `near_disp`.
+    near: Vec<u32>,
+    near_disp: Vec<crate::Vec3>,
+    near_dirty: bool,
+    /// Look only at the walls in `near` (off: every wall for every bead).
+    cull_walls: bool,
     wall_hist: WallHistory,
-    scratch: Scratch,
+    wall_spare: WallHistory,
+    bead_scratch: Vec<ChunkScratch>,
+    body_state: Vec<(crate::Vec3, crate::Vec3)>,
+    /// Whether a bead was past a sink at the end of the last step (None: unknown).
+    sink_hint: Option<bool>,
+    /// Pairs per parallel chunk (0: split evenly over the threads).
+    batch: usize,
     inserters: Vec<Inserter>,
     body_forces: Vec<Box<dyn BodyForce>>,
     observers: Vec<Box<dyn Observer>>,
@@ -68,13 +93,25 @@ impl Simulation {
         let stride = model.history_len();
         Ok(Simulation {
             world,
-            model,
+            model: std::sync::Arc::new(model),
             neighbors: NeighborList::new(skin),
             pair_hist: PairHistory::new(stride),
             pair_spare: PairHistory::new(stride),
             old_pairs: Vec::new(),
+            pair_out: Vec::new(),
+            pair_blocks: Vec::new(),
+            adjacency: Adjacency::default(),
+            adj_dirty: true,
+            near: Vec::new(),
+            near_disp: Vec::new(),
+            near_dirty: true,
+            cull_walls: true,
             wall_hist: WallHistory::new(stride),
-            scratch: Scratch::default(),
+            wall_spare: WallHistory::new(stride),
+            bead_scratch: Vec::new(),
+            body_state: Vec::new(),
+            sink_hint: None,
+            batch: 0,
             inserters,
             body_forces: Vec::new(),
             observers: Vec::new(),
@@ -86,7 +123,11 @@ impl Simulation {
     }
 
     pub(crate) fn set_batch(&mut self, batch: usize) {
-        self.scratch.batch = batch;
+        self.batch = batch;
+    }
+
+    pub(crate) fn set_cull_walls(&mut self, on: bool) {
+        self.cull_walls = on;
     }
 
     /// The complete dynamic state, for a checkpoint.
@@ -124,10 +165,20 @@ impl Simulation {
             b.disp = d;
             b.vel = v;
         }
+        // The skin is this build's (a speed setting: results do not depend on when the
+        // list is rebuilt), so a saved list of another skin is rebuilt at the next step,
+        // its pairs' history carried over.
+        let skin = self.neighbors.skin;
         self.neighbors = s.neighbors;
+        if self.neighbors.skin != skin {
+            self.neighbors.skin = skin;
+            self.neighbors.invalidate();
+        }
         self.pair_hist = s.pair_history;
         self.wall_hist = s.wall_history;
         self.inserters = s.inserters;
+        self.adj_dirty = true;
+        self.sink_hint = None;
         Ok(())
     }
 
@@ -138,6 +189,8 @@ impl Simulation {
     /// Direct access, e.g. to set up a test state; the neighbour list is rebuilt.
     pub fn world_mut(&mut self) -> &mut World {
         self.neighbors.invalidate();
+        self.adj_dirty = true;
+        self.sink_hint = None;
         &mut self.world
     }
 
@@ -190,103 +243,224 @@ impl Simulation {
         std::mem::take(&mut self.observers)
     }
 
-    /// Runs `n` steps.
+    /// Runs `n` steps (on the pool for the whole batch, when there are threads).
     pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        self.on_pool(|s| {
+            for _ in 0..n {
+                s.step_inner()?;
+            }
+            Ok(())
+        })
     }
 
-    /// Runs until the world time reaches `t` (to within half a step).
+    /// Runs until the world time reaches `t` (to within half a step); the whole batch
+    /// runs on the pool, so its workers stay awake between the parallel stages.
     pub fn run_until(&mut self, t: f64) -> Result<(), SimError> {
-        while self.world.time + 0.5 * self.world.dt < t {
-            self.step()?;
-        }
-        Ok(())
+        self.on_pool(|s| {
+            while s.world.time + 0.5 * s.world.dt < t {
+                s.step_inner()?;
+            }
+            Ok(())
+        })
     }
 
-    /// One time step. With several threads and a bed large enough to split, the whole
-    /// step runs on the pool, so that its workers never spin against a caller thread
-    /// doing the serial stages; smaller beds run inline, where waking threads would cost
-    /// more than they save (measured: 2.3x slower for the paper's 1500 beads).
+    /// One time step. Prefer [`Simulation::run_until`] or [`Simulation::run_steps`] for
+    /// many steps with threads: entering the pool costs about as much as a small step.
     pub fn step(&mut self) -> Result<(), SimError> {
-        if self.pool.current_num_threads() > 1
-            && self.world.particles.len() >= PARALLEL_MIN_PARTICLES
-        {
-            let pool = std::sync::Arc::clone(&self.pool);
-            pool.install(|| self.step_inner())
+        self.on_pool(|s| s.step_inner())
+    }
+
+    /// Runs `f` on the pool with the other workers kept awake: each spins on
+    /// `rayon::yield_now`, taking a chunk the moment one is offered. A parallel stage
+    /// here lasts tens of microseconds, about what waking a sleeping worker costs, so
+    /// without this two threads were slower than one (measured 2.5x).
+    fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        let threads = self.pool.current_num_threads();
+        let small = self.world.particles.len() < PARALLEL_MIN_PARTICLES && self.batch == 0;
+        if threads <= 1 || small || self.pool.current_thread_index().is_some() {
+            return f(self);
+        }
+        let pool = std::sync::Arc::clone(&self.pool);
+        pool.install(|| {
+            let done = std::sync::atomic::AtomicBool::new(false);
+            rayon::scope(|s| {
+                for _ in 1..threads {
+                    s.spawn(|_| {
+                        while !done.load(std::sync::atomic::Ordering::Acquire) {
+                            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                                std::hint::spin_loop();
+                            }
+                        }
+                    });
+                }
+                let r = f(self);
+                done.store(true, std::sync::atomic::Ordering::Release);
+                r
+            })
+        })
+    }
+
+    /// Chunks to split the per-bead stages into: one per thread for beds large enough
+    /// that splitting pays (results do not depend on it).
+    fn chunks(&self, n: usize) -> usize {
+        let t = self.pool.current_num_threads();
+        // only on the pool: outside it rayon would use its global pool
+        let on_pool = self.pool.current_thread_index().is_some();
+        if t > 1 && on_pool && (n >= PARALLEL_MIN_PARTICLES || self.batch > 0) {
+            t
         } else {
-            self.step_inner()
+            1
         }
     }
 
     fn step_inner(&mut self) -> Result<(), SimError> {
+        let model = std::sync::Arc::clone(&self.model);
+        match model.fused() {
+            Some(Fused::HertzMindlinTypeA) => self.step_with(&HertzMindlinTypeA),
+            None => self.step_with(&Generic(&model)),
+        }
+    }
+
+    fn step_with<K: Kernel>(&mut self, kernel: &K) -> Result<(), SimError> {
         let mut t = Instant::now();
         self.exchange();
         t = self.timers.add(Stage::Exchange, t);
 
         let dt = self.world.dt;
-        integrate::first_half(&mut self.world.particles, dt);
+        let n = self.world.particles.len();
+        let chunks = self.chunks(n);
+        let moved = integrate::first_half_moved(
+            &mut self.world.particles,
+            dt,
+            self.neighbors.ref_pos(),
+            self.neighbors.move_limit2(),
+            chunks,
+        );
         t = self.timers.add(Stage::IntegrateFirst, t);
 
         let t_new = self.world.time + dt;
         self.world.move_bodies(t_new);
+        self.body_state.clear();
+        self.body_state
+            .extend(self.world.bodies.iter().map(|b| (b.disp, b.vel)));
         t = self.timers.add(Stage::WallMotion, t);
 
-        if self.neighbors.needs_rebuild(&self.world.particles.pos) {
+        if moved || self.neighbors.must_rebuild(n) {
             self.old_pairs.clear();
             self.old_pairs.extend_from_slice(&self.neighbors.pairs);
             self.neighbors
                 .build(&self.world.particles.pos, &self.world.particles.radius);
             self.pair_hist
                 .carry(&self.old_pairs, &self.neighbors.pairs, &mut self.pair_spare);
+            self.adj_dirty = true;
+        }
+        if self.adj_dirty {
+            self.adjacency.build(n, &self.neighbors.pairs);
+            self.adj_dirty = false;
+            self.near_dirty = true;
+        }
+        let allowance = bead_pass::body_allowance(self.neighbors.skin);
+        let body_moved = self.near_disp.len() != self.body_state.len()
+            || self
+                .near_disp
+                .iter()
+                .zip(&self.body_state)
+                .any(|(d0, (d, _))| (d - d0).norm_squared() > allowance * allowance);
+        if !self.cull_walls {
+            self.near.clear();
+            self.near.resize(n, u32::MAX);
+        } else if self.near_dirty || body_moved || self.near.len() != n {
+            bead_pass::near_walls(
+                &self.world.particles.pos,
+                &self.world.particles.radius,
+                &self.world.walls,
+                &self.body_state,
+                self.neighbors.skin + allowance,
+                &mut self.near,
+            );
+            self.near_disp.clear();
+            self.near_disp
+                .extend(self.body_state.iter().map(|(d, _)| *d));
+            self.near_dirty = false;
         }
         t = self.timers.add(Stage::NeighborSearch, t);
 
-        gather::clear_forces(&mut self.world);
-        self.scratch.worst_overlap = (0.0, 0);
-        gather::pair_contacts(
-            &mut self.world,
+        let ctx = PartContext {
+            dt,
+            pairs: self.world.materials.params(),
+        };
+        let npairs = self.neighbors.pairs.len();
+        let batch = if self.batch > 0 {
+            self.batch
+        } else {
+            npairs.div_ceil(chunks).max(DEFAULT_BATCH)
+        };
+        let (pin, sums) = PairInputs::split(
+            &mut self.world.particles,
+            &self.world.materials,
+            ctx,
             &self.neighbors.pairs,
+        );
+        let worst_pairs = gather::pair_contacts(
+            kernel,
+            &pin,
             &mut self.pair_hist,
-            &self.model,
-            &mut self.scratch,
-            &self.pool,
+            &mut self.pair_out,
+            &mut self.pair_blocks,
+            batch,
+            (chunks == 1).then_some(sums),
         );
         t = self.timers.add(Stage::PairContacts, t);
-        gather::wall_contacts(
-            &mut self.world,
-            &mut self.wall_hist,
-            &self.model,
-            &mut self.scratch,
-            &self.pool,
+
+        let kick_now = self.body_forces.is_empty();
+        let max_speed = self.limits.max_speed;
+        let inputs = BeadInputs {
+            kernel,
+            ctx,
+            materials: &self.world.materials,
+            walls: &self.world.walls,
+            bodies: &self.body_state,
+            sinks: &self.world.sinks,
+            gravity: self.world.gravity,
+            adjacency: &self.adjacency,
+            touching: &self.pair_hist.touching,
+            pair_out: &self.pair_out,
+            old_walls: &self.wall_hist,
+            near: &self.near,
+            summed: chunks == 1,
+            kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
+        };
+        let found = bead_pass::run(
+            &inputs,
+            &mut self.world.particles,
+            &mut self.bead_scratch,
+            chunks,
+            &mut self.wall_spare,
         );
+        std::mem::swap(&mut self.wall_hist, &mut self.wall_spare);
+        self.sink_hint = Some(found.past_sink);
         t = self.timers.add(Stage::WallContacts, t);
 
-        let g = self.world.gravity;
-        let p = &mut self.world.particles;
-        for i in 0..p.len() {
-            p.force[i] += g * p.mass[i];
+        let mut bad = found.bad;
+        if !kick_now {
+            for f in &self.body_forces {
+                f.apply(t_new, &mut self.world.particles);
+            }
+            t = self.timers.add(Stage::BodyForces, t);
+            bad = integrate::second_half(&mut self.world.particles, dt, max_speed).is_some();
         }
-        for f in &self.body_forces {
-            f.apply(t_new, &mut self.world.particles);
-        }
-        t = self.timers.add(Stage::BodyForces, t);
-
-        let bad = integrate::second_half(&mut self.world.particles, dt, self.limits.max_speed);
         self.world.time = t_new;
         self.world.step += 1;
-        let (worst, id) = self.scratch.worst_overlap;
-        if worst > self.limits.max_overlap_fraction {
+        let worst = worst_pairs.then(found.worst);
+        if worst.fraction > self.limits.max_overlap_fraction {
             return Err(sanity::overlap_error(
                 &self.world,
-                id,
-                worst,
+                worst.id,
+                worst.fraction,
                 self.step_info.fraction,
             ));
         }
-        if bad.is_some() {
+        if bad {
             sanity::check_state(&self.world, &self.limits, self.step_info.fraction)?;
         }
         t = self.timers.add(Stage::IntegrateSecond, t);
@@ -302,7 +476,10 @@ impl Simulation {
     /// Takes out particles past the sinks, then inserts the batches due.
     fn exchange(&mut self) {
         let w = &mut self.world;
-        if !w.sinks.is_empty() {
+        // The last step's bead pass says whether any bead is past a sink; without that
+        // word (first step, a restored or edited world) every bead is looked at.
+        let look = self.sink_hint.take() != Some(false);
+        if !w.sinks.is_empty() && look {
             let p = &w.particles;
             let mut remove: Option<Vec<bool>> = None;
             for i in 0..p.len() {
@@ -324,6 +501,7 @@ impl Simulation {
                 remap_pairs(&mut self.neighbors.pairs, &mut self.pair_hist, &map);
                 self.wall_hist.remap(&map);
                 self.neighbors.invalidate();
+                self.adj_dirty = true;
             }
         }
         let mut added = 0;

@@ -12,6 +12,10 @@ use sim::{SimError, Simulation, SimulationBuilder, Vec3};
 
 /// A small finned trough case: 120 beads poured, then vibrated, beads leaving the open end.
 fn trough_case(threads: usize, seed: u64) -> Simulation {
+    trough_case_with(threads, seed, true)
+}
+
+fn trough_case_with(threads: usize, seed: u64, short_cuts: bool) -> Simulation {
     let mut b = SimulationBuilder::new();
     let g = b.material(glass());
     let w = b.material(resin());
@@ -53,7 +57,7 @@ fn trough_case(threads: usize, seed: u64) -> Simulation {
         attempts: 1000,
     });
     b.time_step(TimeStep::Fixed(1.51e-6));
-    b.threads(threads).batch_size(16);
+    b.threads(threads).batch_size(16).short_cuts(short_cuts);
     b.build().expect("valid")
 }
 
@@ -66,6 +70,25 @@ fn state_bits(sim: &Simulation) -> Vec<u64> {
         }
     }
     bits
+}
+
+#[test]
+fn short_cuts_change_no_bit() {
+    // The fused kernel against the three parts, and looking only at reachable walls
+    // against asking every wall, over pouring, settling and vibration.
+    let steps = 36_000;
+    let mut fast = trough_case_with(1, 7, true);
+    let mut plain = trough_case_with(1, 7, false);
+    fast.run_steps(steps).expect("stable");
+    plain.run_steps(steps).expect("stable");
+    assert!(fast.contact_counts().1 > 10, "wall contacts were exercised");
+    assert_eq!(state_bits(&fast), state_bits(&plain));
+    // and the comparison can fail: the two differ once a bead is nudged
+    let mut nudged = trough_case_with(1, 7, false);
+    nudged.run_steps(steps - 100).expect("stable");
+    nudged.world_mut().particles.vel[0].x += 1e-9;
+    nudged.run_steps(100).expect("stable");
+    assert_ne!(state_bits(&fast), state_bits(&nudged));
 }
 
 #[test]

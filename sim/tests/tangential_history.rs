@@ -8,14 +8,8 @@ use sim::material::PairParams;
 use sim::Vec3;
 
 fn params(mu: f64) -> [PairParams; 1] {
-    [PairParams {
-        e_star: 1e7,
-        g_star: 1e6,
-        beta: 0.0, // e = 1: no damping, so the elastic force is the whole force
-        restitution: 1.0,
-        friction: mu,
-        rolling_friction: 0.0,
-    }]
+    // e = 1: no damping, so the elastic force is the whole force
+    [PairParams::derive(1e7, 1e6, 1.0, mu, 0.0)]
 }
 
 /// A contact with R* = 1 m, so sqrt(R* delta) = sqrt(delta).

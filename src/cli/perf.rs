@@ -31,7 +31,7 @@ impl PerfCmd {
         let paper = config::load(&self.config, &[])?;
         let mut all = Vec::new();
         println!(
-            "| beads | threads | steps | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | walls | integration | other |"
+            "| beads | threads | steps | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | walls + sums + kick 2 | kick 1 + drift + check | other |"
         );
         println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for &n in &self.beads {

@@ -47,8 +47,9 @@ pub struct SimCmd {
     /// Stop, with a checkpoint, when the simulated time reaches this.
     #[arg(long, value_name = "SECONDS")]
     pub stop_at_s: Option<f64>,
-    /// Resume the run in --out from its checkpoint (bitwise as if never stopped).
-    #[arg(long, conflicts_with_all = ["config", "set", "vibration_s", "threads"])]
+    /// Resume the run in --out from its checkpoint (bitwise as if never stopped; --threads
+    /// may differ from the first run, results do not depend on it).
+    #[arg(long, conflicts_with_all = ["config", "set", "vibration_s"])]
     pub resume: bool,
 }
 
@@ -75,6 +76,7 @@ impl SimCmd {
             checkpoint_every_s: self.checkpoint_every_s,
             stop_at_s: self.stop_at_s,
             rrd: self.rrd.clone(),
+            resume_threads: if self.resume { self.threads } else { None },
         };
         if self.resume {
             eprintln!("resuming {}", self.out.display());

@@ -34,6 +34,8 @@ pub struct RunOptions {
     pub stop_at_s: Option<f64>,
     /// Save a rerun recording here (needs the `rerun` feature).
     pub rrd: Option<PathBuf>,
+    /// On resume: threads to continue with (results do not depend on it).
+    pub resume_threads: Option<usize>,
 }
 
 /// What a run produced.
@@ -85,7 +87,12 @@ pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> 
 /// Resumes the run whose output folder is `opts.out` from its `checkpoint.bin`.
 pub fn resume(opts: &RunOptions) -> Result<Outcome> {
     let ck = checkpoint::load(&opts.out)?;
-    let cfg = crate::config::from_str(&ck.config_toml, "the checkpoint's config", &[])?;
+    let threads: Vec<String> = opts
+        .resume_threads
+        .map(|n| format!("run.threads={n}"))
+        .into_iter()
+        .collect();
+    let cfg = crate::config::from_str(&ck.config_toml, "the checkpoint's config", &threads)?;
     let mut sc = crate::scenario::build(&cfg)?;
     sc.sim
         .restore_state(ck.engine)
@@ -154,7 +161,22 @@ fn drive(
             save(&sc, &mut pg, &mut rec)?;
             break;
         }
-        sc.sim.step().context("simulation step")?;
+        // Step on to the next moment something is due (a record, a checkpoint, the stop
+        // time, the end): the same steps as one at a time, but the engine enters its
+        // thread pool once per stretch instead of once per step.
+        let dt = sc.sim.world().dt;
+        let mut target = (pg.next_record + every).min(total);
+        if let Some(s) = opts.stop_at_s {
+            target = target.min(s);
+        }
+        if let Some(next) = next_checkpoint {
+            target = target.min(next);
+        }
+        if now + 0.5 * dt >= target {
+            sc.sim.step().context("simulation step")?;
+        } else {
+            sc.sim.run_until(target).context("simulation step")?;
+        }
         let t = sc.sim.world().time;
         if t + 0.5 * sc.sim.world().dt >= pg.next_record + every {
             pg.next_record += every;

@@ -40,6 +40,9 @@ pub struct Summary {
     pub real_time_factor: f64,
     pub us_per_step: f64,
     pub threads: usize,
+    /// Engine time per pipeline stage, µs per step, over the steps of this process
+    /// (a resumed run counts from the resume).
+    pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -137,6 +140,14 @@ pub fn summarise(
         real_time_factor: w.time / wall_s.max(1e-9),
         us_per_step: wall_s * 1e6 / (steps.max(1) as f64),
         threads: sc.sim.threads(),
+        stage_us_per_step: {
+            let t = sc.sim.timers();
+            let n = t.steps().max(1) as f64;
+            t.table()
+                .into_iter()
+                .map(|(name, d)| (name.to_string(), d.as_secs_f64() * 1e6 / n))
+                .collect()
+        },
     }
 }
 

@@ -2,11 +2,15 @@
 //! eq. (6), as mended in NOTES.md: F_n = (4/3) E* sqrt(R*) delta^(3/2)
 //! - 2 sqrt(5/6) beta sqrt(S_n m*) v_n, with S_n = 2 E* sqrt(R* delta).
 //!
+//! Computed as F_n = (4/3) E* sqrt(R* delta) delta + d_n sqrt(sqrt(R* delta) m*) v_n with
+//! d_n = -2 sqrt(5/6) beta sqrt(2 E*) precomputed per pair: the same expression with one
+//! square root per contact instead of two (the tangential part shares the root).
+//!
 //! The damping acts on the signed normal velocity and the total may turn slightly
 //! attractive just before separation, exactly as in EDEM and LIGGGHTS; clamping it would
 //! raise the realised restitution well above the configured e at low e.
 
-use super::{Category, Contact, ContactPart, PartContext, DAMPING_FACTOR};
+use super::{Category, Contact, ContactPart, PartContext};
 
 #[derive(Debug, Default)]
 pub struct Hertz;
@@ -24,10 +28,11 @@ impl ContactPart for Hertz {
         for c in contacts {
             let p = &ctx.pairs[c.pair as usize];
             let sqrt_rd = (c.r_eff * c.overlap).sqrt();
-            let s_n = 2.0 * p.e_star * sqrt_rd;
+            let root = (sqrt_rd * c.m_eff).sqrt();
             let elastic = (4.0 / 3.0) * p.e_star * sqrt_rd * c.overlap;
-            let damping = DAMPING_FACTOR * p.beta * (s_n * c.m_eff).sqrt() * c.vn;
+            let damping = p.damp_n * root * c.vn;
             c.sqrt_rd = sqrt_rd;
+            c.root_rdm = root;
             c.fn_elastic = elastic;
             c.fn_total = elastic + damping;
         }
@@ -42,14 +47,7 @@ mod tests {
 
     #[test]
     fn static_force_is_hertz() {
-        let pairs = [PairParams {
-            e_star: 1e8,
-            g_star: 4e7,
-            beta: -0.2,
-            restitution: 0.5,
-            friction: 0.5,
-            rolling_friction: 0.0,
-        }];
+        let pairs = [PairParams::derive(1e8, 4e7, 0.5, 0.5, 0.0)];
         let mut c = [Contact {
             n: Vec3::z(),
             overlap: 1e-6,

@@ -14,7 +14,7 @@
 //!
 //! History: F_te (3 slots) and S_t of the previous step (1 slot).
 
-use super::{Category, Contact, ContactPart, PartContext, DAMPING_FACTOR};
+use super::{Category, Contact, ContactPart, PartContext};
 use crate::Vec3;
 
 #[derive(Debug, Default)]
@@ -43,12 +43,14 @@ impl ContactPart for MindlinNoSlip {
             let s_prev = c.history[h + 3];
             let s_t = 8.0 * p.g_star * c.sqrt_rd;
 
-            let size = f.norm();
-            if size > 0.0 {
+            // rotate into the tangent plane keeping the size: one root of the ratio of
+            // squares instead of two norms
+            let size2 = f.norm_squared();
+            if size2 > 0.0 {
                 f -= c.n * f.dot(&c.n);
-                let in_plane = f.norm();
-                if in_plane > 0.0 {
-                    f *= size / in_plane;
+                let in_plane2 = f.norm_squared();
+                if in_plane2 > 0.0 {
+                    f *= (size2 / in_plane2).sqrt();
                 }
             }
             if s_prev > 0.0 && s_t < s_prev {
@@ -56,17 +58,17 @@ impl ContactPart for MindlinNoSlip {
             }
             f += c.vt * (s_t * ctx.dt);
 
-            let damping = DAMPING_FACTOR * p.beta * (s_t * c.m_eff).sqrt();
+            let damping = p.damp_t * c.root_rdm;
             let mut ft = -f - c.vt * damping;
             let limit = p.friction * c.fn_total.abs();
             if ft.norm_squared() > limit * limit {
-                let speed = c.vt.norm();
-                let dir = if speed > SLIP_SPEED_EPS {
-                    c.vt / speed
+                let speed2 = c.vt.norm_squared();
+                let dir = if speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS {
+                    c.vt * (1.0 / speed2.sqrt())
                 } else {
-                    let m = f.norm();
-                    if m > 0.0 {
-                        f / m
+                    let m2 = f.norm_squared();
+                    if m2 > 0.0 {
+                        f * (1.0 / m2.sqrt())
                     } else {
                         Vec3::zeros()
                     }

@@ -9,6 +9,8 @@
 //! with a type that implements [`ContactPart`], and add one line to [`registry`].
 
 pub mod hertz;
+pub mod hertz_mindlin_type_a;
+pub mod kernel;
 pub mod mindlin_no_slip;
 pub mod registry;
 pub mod rolling_type_a;
@@ -53,6 +55,8 @@ pub struct Contact {
     pub fn_elastic: f64,
     /// sqrt(R* delta_n), shared by the Hertz-Mindlin stiffnesses (m).
     pub sqrt_rd: f64,
+    /// sqrt(sqrt(R* delta_n) m*), shared by the Hertz-Mindlin damping terms.
+    pub root_rdm: f64,
     /// Tangential force on i (N).
     pub ft: Vec3,
     /// Torques on i and on j (N m).
@@ -115,6 +119,7 @@ pub type PartParams = std::collections::BTreeMap<String, f64>;
 pub struct ContactModel {
     parts: Vec<(Box<dyn ContactPart>, usize)>,
     history_len: usize,
+    fused: Option<kernel::Fused>,
 }
 
 /// Names of the parts of a model, as config gives them. `None` leaves a category out.
@@ -190,10 +195,24 @@ impl ContactModel {
                 format!("the parts need {offset} history slots, more than {MAX_HISTORY}"),
             ));
         }
+        let names: Vec<&str> = laid.iter().map(|(p, _)| p.name()).collect();
+        let fused = registry::fused_for(&names);
         Ok(ContactModel {
             parts: laid,
             history_len: offset,
+            fused,
         })
+    }
+
+    /// The fused kernel the engine runs this model with, if the registry has one.
+    pub fn fused(&self) -> Option<kernel::Fused> {
+        self.fused
+    }
+
+    /// The same model run part by part (to check or profile the fused kernel).
+    pub fn unfused(mut self) -> Self {
+        self.fused = None;
+        self
     }
 
     /// Total per-contact history (f64 slots).
@@ -215,4 +234,4 @@ impl ContactModel {
 }
 
 /// -2 sqrt(5/6): the factor of the damping terms of eqs. (3) and (4a).
-pub(crate) const DAMPING_FACTOR: f64 = -1.825_741_858_350_553_8;
+pub const DAMPING_FACTOR: f64 = -1.825_741_858_350_553_8;

@@ -1,6 +1,7 @@
 //! The one place where contact parts are registered: a category, a name, and a
 //! constructor from parameters. To add a part, write its file and add one line here.
 
+use super::kernel::Fused;
 use super::{Category, ContactPart, PartParams};
 use crate::error::SimError;
 
@@ -19,6 +20,19 @@ pub const PARTS: &[(Category, &str, Constructor)] = &[
         Ok(Box::new(super::sjkr::Sjkr::from_params(p)?))
     }),
 ];
+
+/// Fused kernels: a model made of exactly these parts (by category order) runs through
+/// the fused kernel instead of part by part. Same bits, fewer passes; see
+/// [`super::kernel`].
+pub const FUSED: &[(&[&str], Fused)] = &[(
+    &["hertz", "mindlin_no_slip", "type_a"],
+    Fused::HertzMindlinTypeA,
+)];
+
+/// The fused kernel for a model of these parts (in category order), if there is one.
+pub fn fused_for(parts: &[&str]) -> Option<Fused> {
+    FUSED.iter().find(|(p, _)| *p == parts).map(|(_, f)| *f)
+}
 
 /// A part that takes no parameters refuses any it is given.
 fn plain<P: ContactPart + 'static>(
@@ -72,6 +86,27 @@ mod tests {
         let m = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
         assert_eq!(m.part_names(), vec!["hertz", "mindlin_no_slip", "type_a"]);
         assert_eq!(m.history_len(), 4);
+    }
+
+    #[test]
+    fn the_papers_model_is_fused_and_others_are_not() {
+        let m = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
+        assert_eq!(m.fused(), Some(Fused::HertzMindlinTypeA));
+        assert_eq!(m.unfused().fused(), None);
+        let mut spec = ModelSpec {
+            rolling: None,
+            ..Default::default()
+        };
+        let m = ContactModel::from_spec(&spec).expect("builds");
+        assert_eq!(m.fused(), None);
+        spec.rolling = Some("type_a".into());
+        let mut p = PartParams::new();
+        p.insert("energy_density_j_per_m3".into(), 1.0);
+        spec.cohesion = Some(("sjkr".into(), p));
+        assert_eq!(
+            ContactModel::from_spec(&spec).expect("builds").fused(),
+            None
+        );
     }
 
     #[test]

@@ -22,16 +22,22 @@ impl Plane {
 
     #[inline]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
+        if let Some(h) = self.hit(p, r) {
+            out.push(h);
+        }
+    }
+
+    /// The plane's one possible hit.
+    #[inline(always)]
+    pub fn hit(&self, p: Vec3, r: f64) -> Option<WallHit> {
         let d = (p - self.point).dot(&self.normal);
         // A centre more than r behind the plane is past it, not in contact: such a
         // particle has left through an opening and must not be yanked back.
-        if d < r && d > -r {
-            out.push(WallHit {
-                feature: 0,
-                normal: -self.normal,
-                overlap: r - d,
-            });
-        }
+        (d < r && d > -r).then(|| WallHit {
+            feature: 0,
+            normal: -self.normal,
+            overlap: r - d,
+        })
     }
 }
 

@@ -18,6 +18,7 @@ pub struct Sawtooth {
     height: f64,
     rise: f64,
     period: f64,
+    inv_period: f64,
     length: f64,
     teeth: usize,
     /// Polyline vertices (x, z).
@@ -94,6 +95,7 @@ impl Sawtooth {
             height: h,
             rise,
             period,
+            inv_period: 1.0 / period,
             length,
             teeth,
             vertices,
@@ -149,14 +151,29 @@ impl Sawtooth {
     #[inline(never)]
     fn hits_near(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         let nseg = self.segs.len();
-        // Truncation equals floor here since the arguments are clamped to >= 0 first.
-        let lo = ((p.x - r).max(0.0) / self.period) as usize;
-        let hi = ((p.x + r).max(0.0) / self.period) as usize;
-        let s_lo = 2 * lo;
-        let s_hi = (2 * hi + 1).min(nseg - 1);
+        // Only segments whose x-extent meets [x - r, x + r] can be within r. The bounds
+        // are widened by far more than the rounding of a product so that none is missed;
+        // every candidate is then tested exactly. Truncation equals floor here since the
+        // arguments are clamped to >= 0 first.
+        let widen = 1e-9 * self.period;
+        let seg_at = |x: f64| -> usize {
+            let x = x.max(0.0);
+            let k = (x * self.inv_period) as usize;
+            let u = x - k as f64 * self.period;
+            2 * k + usize::from(u > self.rise)
+        };
+        // one below: a convex vertex is tested with the segment it ends
+        let s_lo = seg_at(p.x - r - widen).saturating_sub(1);
+        let s_hi = seg_at(p.x + r + widen).min(nseg - 1);
         if s_lo > s_hi {
             return;
         }
+        self.hits_in(p, r, s_lo, s_hi, out);
+    }
+
+    /// The hits of segments `s_lo..=s_hi` (and the convex vertices ending them).
+    #[inline(always)]
+    fn hits_in(&self, p: Vec3, r: f64, s_lo: usize, s_hi: usize, out: &mut Vec<WallHit>) {
         let (px, pz) = (p.x, p.z);
         for s in s_lo..=s_hi {
             let g = &self.segs[s];
@@ -253,6 +270,43 @@ mod tests {
         s.hits(p, r, &mut out);
         let f: Vec<u32> = out.iter().map(|h| h.feature).collect();
         assert_eq!(f, vec![2, 4], "{out:?}");
+    }
+
+    #[test]
+    fn candidate_range_misses_nothing() {
+        // against asking every segment, for spheres all over and just around the teeth,
+        // tooth boundaries included
+        let s = paper();
+        let all = s.segs.len() - 1;
+        let mut seed = 99u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let mut touched = 0;
+        for k in 0..200_000 {
+            let r = 0.25e-3 * (0.2 + 2.0 * next());
+            let x = if k % 5 == 0 {
+                // exactly at a tooth boundary or tip, plus or minus r
+                let t = (next() * 100.0).floor() * 1e-3;
+                t + [0.0, 0.85e-3, r, -r][k % 4]
+            } else {
+                -1e-3 + 0.102 * next()
+            };
+            let p = Vec3::new(x, 0.0, -0.2e-3 + 1e-3 * next());
+            a.clear();
+            b.clear();
+            s.hits(p, r, &mut a);
+            if !(p.z - r >= s.height || p.x + r <= 0.0 || p.x - r > s.length) {
+                s.hits_in(p, r, 0, all, &mut b);
+            }
+            assert_eq!(a, b, "x {x} z {} r {r}", p.z);
+            touched += usize::from(!a.is_empty());
+        }
+        assert!(touched > 50_000, "{touched}");
     }
 
     #[test]

@@ -1,0 +1,364 @@
+//! The per-bead stage that closes a step, one pass over the beads doing what used to be
+//! four: sum the pair outputs onto each bead (in pair-list order), find and compute its
+//! wall contacts, add gravity, and give the second half kick with the state check. It
+//! also notes whether any bead is past a sink, so the next step's exchange can skip its
+//! own pass over the beads when none is.
+//!
+//! Beads are independent here (each reads only the pair outputs and its own state), so
+//! threads take contiguous chunks of beads, and the chunks' wall histories are joined in
+//! chunk order: the result is the same bits for any number of chunks.
+
+use crate::contact::kernel::{Block, Geometry, Kernel, Output};
+use crate::contact::{PartContext, MAX_HISTORY};
+use crate::gather::{Adjacency, Worst};
+use crate::history::{History, WallCursor, WallHistory, WallKey};
+use crate::integrate;
+use crate::material::MaterialTable;
+use crate::particles::Particles;
+use crate::wall::{Shape, Wall, WallHit};
+use crate::world::Sink;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// What the pass reads besides the beads.
+pub struct BeadInputs<'a, K> {
+    pub kernel: &'a K,
+    pub ctx: PartContext<'a>,
+    pub materials: &'a MaterialTable,
+    pub walls: &'a [Wall],
+    /// Displacement and velocity of each body.
+    pub bodies: &'a [(Vec3, Vec3)],
+    pub sinks: &'a [Sink],
+    pub gravity: Vec3,
+    pub adjacency: &'a Adjacency,
+    pub touching: &'a [bool],
+    pub pair_out: &'a [Output],
+    /// Last step's wall contacts.
+    pub old_walls: &'a WallHistory,
+    /// Per bead, the walls it may touch (bit w for wall w; walls from 32 on are always
+    /// looked at). See [`near_walls`].
+    pub near: &'a [u32],
+    /// The pair stage has already added the pair outputs to the beads' force, torque
+    /// and spin resistance (one chunk); otherwise they are summed here from `pair_out`.
+    pub summed: bool,
+    /// Half step and squared speed limit of the second half kick; `None` leaves the
+    /// kick to a later stage (when body forces still have to act).
+    pub kick: Option<(f64, f64)>,
+}
+
+/// A chunk's wall contacts, their outputs, a hit buffer and a kernel block, reused
+/// from step to step.
+#[derive(Debug, Default)]
+pub struct ChunkScratch {
+    pub keys: Vec<WallKey>,
+    pub data: Vec<History>,
+    hits: Vec<WallHit>,
+    block: Option<Box<Block>>,
+}
+
+/// What a pass found.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Found {
+    /// Largest wall overlap.
+    pub worst: Worst,
+    /// Some bead is not finite or too fast after the kick.
+    pub bad: bool,
+    /// Some bead is past a sink.
+    pub past_sink: bool,
+}
+
+impl Found {
+    fn then(self, b: Found) -> Found {
+        Found {
+            worst: self.worst.then(b.worst),
+            bad: self.bad || b.bad,
+            past_sink: self.past_sink || b.past_sink,
+        }
+    }
+}
+
+/// The beads' fields the pass only reads.
+struct Fixed<'a> {
+    id: &'a [u64],
+    pos: &'a [Vec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    material: &'a [crate::material::MaterialId],
+}
+
+/// The beads' fields the pass writes, for one chunk.
+struct Moving<'a> {
+    vel: &'a mut [Vec3],
+    omega: &'a mut [Vec3],
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    spin: &'a mut [f64],
+}
+
+/// Runs the pass over `p` in `chunks` chunks (1: on this thread) and leaves the new wall
+/// contacts in `walls_out`.
+pub fn run<K: Kernel>(
+    inp: &BeadInputs<'_, K>,
+    p: &mut Particles,
+    scratch: &mut Vec<ChunkScratch>,
+    chunks: usize,
+    walls_out: &mut WallHistory,
+) -> Found {
+    let Particles {
+        id,
+        pos,
+        vel,
+        omega,
+        force,
+        torque,
+        spin_resist,
+        radius,
+        mass,
+        inv_mass,
+        inv_inertia,
+        material,
+    } = p;
+    let fixed = Fixed {
+        id,
+        pos,
+        radius,
+        mass,
+        inv_mass,
+        inv_inertia,
+        material,
+    };
+    let n = fixed.pos.len();
+    let chunks = chunks.clamp(1, n.max(1));
+    if scratch.len() < chunks {
+        scratch.resize_with(chunks, ChunkScratch::default);
+    }
+    let len = n.div_ceil(chunks).max(1);
+    let chunks = n.div_ceil(len).max(1);
+    let found = if chunks == 1 {
+        let m = Moving {
+            vel,
+            omega,
+            force,
+            torque,
+            spin: spin_resist,
+        };
+        chunk(inp, &fixed, 0, m, &mut scratch[0])
+    } else {
+        vel.par_chunks_mut(len)
+            .zip(omega.par_chunks_mut(len))
+            .zip(force.par_chunks_mut(len))
+            .zip(torque.par_chunks_mut(len))
+            .zip(spin_resist.par_chunks_mut(len))
+            .zip(scratch.par_iter_mut())
+            .enumerate()
+            .map(|(c, (((((vel, omega), force), torque), spin), sc))| {
+                let m = Moving {
+                    vel,
+                    omega,
+                    force,
+                    torque,
+                    spin,
+                };
+                chunk(inp, &fixed, c * len, m, sc)
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(Found::default(), Found::then)
+    };
+    walls_out.stride = inp.old_walls.stride;
+    if chunks == 1 {
+        std::mem::swap(&mut walls_out.keys, &mut scratch[0].keys);
+        std::mem::swap(&mut walls_out.data, &mut scratch[0].data);
+    } else {
+        walls_out.keys.clear();
+        walls_out.data.clear();
+        for sc in &scratch[..chunks] {
+            walls_out.keys.extend_from_slice(&sc.keys);
+            walls_out.data.extend_from_slice(&sc.data);
+        }
+    }
+    found
+}
+
+/// How far (m) a wall body may move before the near-wall sets are made again.
+pub fn body_allowance(skin: f64) -> f64 {
+    0.5 * skin
+}
+
+/// Makes each bead's set of walls it may touch before the sets are made again: those
+/// whose clearance is within r + `margin`. The sets are made at every neighbour-list
+/// build and whenever a body has moved more than [`body_allowance`] since the last time;
+/// between two makings a bead moves at most one skin (half a skin from the list's
+/// reference positions either way) and a body at most the allowance, so `margin` =
+/// skin + allowance can never skip a wall a bead touches. Skipping walls that cannot be
+/// touched changes no result.
+pub fn near_walls(
+    pos: &[Vec3],
+    radius: &[f64],
+    walls: &[Wall],
+    bodies: &[(Vec3, Vec3)],
+    margin: f64,
+    out: &mut Vec<u32>,
+) {
+    out.clear();
+    out.extend(pos.iter().zip(radius).map(|(&x, &r)| {
+        let mut m = 0u32;
+        for (wi, wall) in walls.iter().enumerate().take(32) {
+            let (disp, _) = bodies[wall.body];
+            // a relative allowance on top covers rounding in the clearance
+            if wall.shape.clearance(x - disp) <= (r + margin) * (1.0 + 1e-9) {
+                m |= 1 << wi;
+            }
+        }
+        m
+    }));
+}
+
+/// Runs the kernel over the block, keeps the history and adds each output to its bead
+/// (in block order, which is the beads' and then the walls' order).
+#[inline(always)]
+fn flush<K: Kernel>(
+    kernel: &K,
+    ctx: &PartContext<'_>,
+    b: &mut Block,
+    sc_data: &mut [History],
+    first: usize,
+    m: &mut Moving<'_>,
+) {
+    kernel.run(ctx, b);
+    for q in 0..b.len {
+        b.history_into(q, &mut sc_data[b.slot[q] as usize]);
+        let li = b.i[q] as usize - first;
+        m.force[li] += Vec3::new(b.force[0][q], b.force[1][q], b.force[2][q]);
+        m.torque[li] += Vec3::new(b.torque_i[0][q], b.torque_i[1][q], b.torque_i[2][q]);
+        m.spin[li] += b.spin_i[q];
+    }
+    b.len = 0;
+}
+
+/// Beads `first..first + m.vel.len()`: per bead the sum of its pair outputs (unless the
+/// pair stage made it) and its wall contacts, in blocks; then per bead gravity and the
+/// kick.
+#[inline(always)]
+fn chunk<K: Kernel>(
+    inp: &BeadInputs<'_, K>,
+    b: &Fixed<'_>,
+    first: usize,
+    mut m: Moving<'_>,
+    sc: &mut ChunkScratch,
+) -> Found {
+    sc.keys.clear();
+    sc.data.clear();
+    let mut found = Found::default();
+    let mut cursor = WallCursor::starting_at(inp.old_walls, first as u32);
+    let block = sc
+        .block
+        .get_or_insert_with(|| Block::new(inp.old_walls.stride));
+    block.stride = inp.old_walls.stride.min(MAX_HISTORY);
+    block.len = 0;
+    let params = inp.ctx.pairs;
+    let count = m.vel.len();
+    let nw = inp.walls.len();
+    let valid = if nw >= 32 { u32::MAX } else { (1u32 << nw) - 1 };
+    for li in 0..count {
+        let i = first + li;
+        if !inp.summed {
+            let (mut f, mut t, mut s) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+            for &e in inp.adjacency.of(i) {
+                let k = (e >> 1) as usize;
+                if inp.touching[k] {
+                    let o = &inp.pair_out[k];
+                    if e & 1 == 0 {
+                        f += o.force;
+                        t += o.torque_i;
+                        s += o.spin_i;
+                    } else {
+                        f -= o.force;
+                        t += o.torque_j;
+                        s += o.spin_j;
+                    }
+                }
+            }
+            m.force[li] = f;
+            m.torque[li] = t;
+            m.spin[li] = s;
+        }
+        let (x, r) = (b.pos[i], b.radius[i]);
+        let (v, w) = (m.vel[li], m.omega[li]);
+        let mut near = inp.near[i] & valid;
+        let far = inp.walls.len() > 32;
+        let mut wi = 0usize;
+        loop {
+            // the near walls in increasing index (bit w: wall w), then any from 32 on
+            if near != 0 {
+                wi = near.trailing_zeros() as usize;
+                near &= near - 1;
+            } else if far && wi < inp.walls.len() {
+                wi = wi.max(31) + 1;
+                if wi >= inp.walls.len() {
+                    break;
+                }
+            } else {
+                break;
+            }
+            let wall = &inp.walls[wi];
+            let (disp, bvel) = inp.bodies[wall.body];
+            sc.hits.clear();
+            match &wall.shape {
+                Shape::Plane(pl) => sc.hits.extend(pl.hit(x - disp, r)),
+                shape => shape.hits(x - disp, r, &mut sc.hits),
+            }
+            for h in &sc.hits {
+                let n = h.normal;
+                let vrel = v - bvel + (w * r).cross(&n);
+                let key = WallKey {
+                    particle: i as u32,
+                    wall: wi as u32,
+                    feature: h.feature,
+                };
+                let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
+                let pair = inp.materials.pair_index(b.material[i], wall.material);
+                let g = Geometry::new(
+                    i as u32, wi as u32, true, pair, n, h.overlap, r, b.mass[i], r, 0.0, vrel,
+                );
+                block.push(sc.keys.len() as u32, &g, &params[pair as usize], &hist);
+                sc.keys.push(key);
+                sc.data.push(hist);
+                found.worst.see(h.overlap / r, b.id[i]);
+                if block.is_full() {
+                    flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
+                }
+            }
+        }
+    }
+    flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
+
+    for li in 0..count {
+        let i = first + li;
+        let (mut f, t, s) = (m.force[li], m.torque[li], m.spin[li]);
+        f += inp.gravity * b.mass[i];
+
+        let (x, r) = (b.pos[i], b.radius[i]);
+        for sink in inp.sinks {
+            let local = x - inp.bodies[sink.body].0;
+            if local.dot(&sink.axis) > sink.beyond + r {
+                found.past_sink = true;
+            }
+        }
+        if let Some((h, lim2)) = inp.kick {
+            let (mut v, mut w) = (m.vel[li], m.omega[li]);
+            integrate::kick_one(&mut v, &mut w, f, t, s, h, b.inv_mass[i], b.inv_inertia[i]);
+            m.vel[li] = v;
+            m.omega[li] = w;
+            if !integrate::sane(x, v, w, lim2) {
+                found.bad = true;
+            }
+        }
+        m.force[li] = f;
+        m.torque[li] = t;
+        m.spin[li] = s;
+    }
+    found
+}

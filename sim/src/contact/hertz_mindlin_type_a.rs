@@ -1,0 +1,206 @@
+//! The seed paper's contact model fused into one kernel: [`super::hertz`] +
+//! [`super::mindlin_no_slip`] + [`super::rolling_type_a`], the same arithmetic in the
+//! same order, computed in registers for one contact at a time. The registry chooses it
+//! whenever a model is made of exactly these three parts; the tests below hold it to the
+//! parts bit for bit, so the physics stays defined by the three part files.
+
+use super::kernel::{Block, Kernel};
+use super::PartContext;
+use crate::Vec3;
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HertzMindlinTypeA;
+
+/// Below this sliding speed (m/s) the sliding direction is taken from the trial force
+/// (as in the tangential part).
+const SLIP_SPEED_EPS: f64 = 1e-12;
+
+impl Kernel for HertzMindlinTypeA {
+    fn run(&self, ctx: &PartContext<'_>, b: &mut Block) {
+        let dt = ctx.dt;
+        for q in 0..b.len {
+            let n = Vec3::new(b.n[0][q], b.n[1][q], b.n[2][q]);
+            let vt = Vec3::new(b.vt[0][q], b.vt[1][q], b.vt[2][q]);
+            let overlap = b.overlap[q];
+
+            // normal: Hertz with restitution damping
+            let sqrt_rd = (b.r_eff[q] * overlap).sqrt();
+            let root = (sqrt_rd * b.m_eff[q]).sqrt();
+            let elastic = (4.0 / 3.0) * b.e_star[q] * sqrt_rd * overlap;
+            let fn_total = elastic + b.damp_n[q] * root * b.vn[q];
+
+            // tangential: no-slip Mindlin, history F_te (3) and S_t (1) at offset 0
+            let mut f = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
+            let s_prev = b.hist[3][q];
+            let s_t = 8.0 * b.g_star[q] * sqrt_rd;
+            let size2 = f.norm_squared();
+            if size2 > 0.0 {
+                f -= n * f.dot(&n);
+                let in_plane2 = f.norm_squared();
+                if in_plane2 > 0.0 {
+                    f *= (size2 / in_plane2).sqrt();
+                }
+            }
+            if s_prev > 0.0 && s_t < s_prev {
+                f *= s_t / s_prev;
+            }
+            f += vt * (s_t * dt);
+            let mut ft = -f - vt * (b.damp_t[q] * root);
+            let limit = b.friction[q] * fn_total.abs();
+            if ft.norm_squared() > limit * limit {
+                let speed2 = vt.norm_squared();
+                let dir = if speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS {
+                    vt * (1.0 / speed2.sqrt())
+                } else {
+                    let m2 = f.norm_squared();
+                    if m2 > 0.0 {
+                        f * (1.0 / m2.sqrt())
+                    } else {
+                        Vec3::zeros()
+                    }
+                };
+                ft = -dir * limit;
+                f = dir * limit;
+            }
+            b.hist[0][q] = f.x;
+            b.hist[1][q] = f.y;
+            b.hist[2][q] = f.z;
+            b.hist[3][q] = s_t;
+            // The parts accumulate onto zeroed outputs; `0 + x` keeps the sign of a
+            // zero exactly as they do.
+            let ft_sum = Vec3::zeros() + ft;
+            let arm = n.cross(&ft);
+            let force = ft_sum - n * fn_total;
+            let ti = Vec3::zeros() + arm * b.r_i[q];
+            let tj = Vec3::zeros() + arm * b.r_j[q];
+
+            // rolling: type A spin resistance on each particle
+            let mr = b.rolling_friction[q] * fn_total.abs();
+            for k in 0..3 {
+                b.force[k][q] = force[k];
+                b.torque_i[k][q] = ti[k];
+                b.torque_j[k][q] = tj[k];
+            }
+            b.spin_i[q] = 0.0 + mr * b.r_i[q];
+            b.spin_j[q] = 0.0 + mr * b.r_j[q];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::kernel::{Generic, Geometry};
+    use crate::contact::{ContactModel, ModelSpec, MAX_HISTORY};
+    use crate::material::PairParams;
+
+    /// A small deterministic generator (no dependency needed for test inputs).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn sym(&mut self) -> f64 {
+            2.0 * self.next() - 1.0
+        }
+    }
+
+    #[test]
+    fn same_bits_as_the_parts() {
+        let model = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
+        let generic = Generic(&model);
+        let pairs = [
+            PairParams::derive(6.6e7, 2.7e7, 0.9, 0.8, 0.03),
+            PairParams::derive(1.2e8, 4.4e7, 0.3, 0.2, 0.0),
+        ];
+        let ctx = PartContext {
+            dt: 1.5e-6,
+            pairs: &pairs,
+        };
+        let mut rng = Lcg(7);
+        let (mut slid, mut stuck, mut unloaded) = (0, 0, 0);
+        let mut fused = Block::new(model.history_len());
+        let mut parts = Block::new(model.history_len());
+        for case in 0..20_000 {
+            let n = Vec3::new(rng.sym(), rng.sym(), rng.sym()).normalize();
+            let r_i = 0.25e-3 * (0.5 + rng.next());
+            let r_j = if case % 3 == 0 { 0.0 } else { 0.25e-3 };
+            let vrel = Vec3::new(rng.sym(), rng.sym(), rng.sym()) * 10f64.powf(-4.0 * rng.next());
+            // every tenth contact has no tangential motion at all
+            let vrel = if case % 10 == 5 {
+                n * vrel.dot(&n)
+            } else {
+                vrel
+            };
+            let pair = case % 2;
+            let g = Geometry::new(
+                1,
+                2,
+                r_j == 0.0,
+                pair as u32,
+                n,
+                1e-6 * rng.next(),
+                if r_j == 0.0 {
+                    r_i
+                } else {
+                    r_i * r_j / (r_i + r_j)
+                },
+                6e-8 * (0.5 + rng.next()),
+                r_i,
+                r_j,
+                vrel,
+            );
+            let mut hist = [0.0; MAX_HISTORY];
+            if case % 4 != 0 {
+                // a stored force in some direction and a previous stiffness either side
+                // of the current one
+                for h in hist.iter_mut().take(3) {
+                    *h = rng.sym() * 1e-4 * 10f64.powf(-3.0 * rng.next());
+                }
+                hist[3] = 8.0
+                    * pairs[pair].g_star
+                    * (g.r_eff * g.overlap).sqrt()
+                    * (0.9 + 0.2 * rng.next());
+            }
+            fused.push(case as u32, &g, &pairs[pair], &hist);
+            parts.push(case as u32, &g, &pairs[pair], &hist);
+            let q = fused.len - 1;
+            if fused.is_full() || case == 19_999 {
+                HertzMindlinTypeA.run(&ctx, &mut fused);
+                generic.run(&ctx, &mut parts);
+                for q in 0..fused.len {
+                    let (a, b) = (fused.output(q), parts.output(q));
+                    // Debug prints every bit that matters, the sign of a zero included
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"), "case {case} q {q}");
+                    let (mut ha, mut hb) = ([0.0; MAX_HISTORY], [0.0; MAX_HISTORY]);
+                    fused.history_into(q, &mut ha);
+                    parts.history_into(q, &mut hb);
+                    assert_eq!(format!("{ha:?}"), format!("{hb:?}"), "case {case} q {q}");
+                    let nq = Vec3::new(fused.n[0][q], fused.n[1][q], fused.n[2][q]);
+                    let fn_ = a.force.dot(&nq).abs();
+                    let tangential = (a.force - nq * a.force.dot(&nq)).norm();
+                    if tangential >= fused.friction[q] * fn_ * (1.0 - 1e-9) {
+                        slid += 1;
+                    } else {
+                        stuck += 1;
+                    }
+                }
+                fused.len = 0;
+                parts.len = 0;
+            }
+            if hist[3] > 8.0 * pairs[pair].g_star * (g.r_eff * g.overlap).sqrt() {
+                unloaded += 1;
+            }
+            let _ = q;
+        }
+        // the comparison covered sliding, sticking and unloading contacts
+        assert!(
+            slid > 1000 && stuck > 1000 && unloaded > 1000,
+            "{slid} {stuck} {unloaded}"
+        );
+    }
+}
