@@ -326,7 +326,7 @@ fn chunk<K: Kernel>(
                 block.push(sc.keys.len() as u32, &g, &params[pair as usize], &hist);
                 sc.keys.push(key);
                 sc.data.push(hist);
-                found.worst.see(h.overlap / r, b.id[i]);
+                found.worst.see(h.overlap, r, b.id[i]);
                 if block.is_full() {
                     flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
                 }

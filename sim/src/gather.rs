@@ -26,10 +26,15 @@ pub struct Worst {
 }
 
 impl Worst {
+    /// Notes an overlap of a particle of radius `r`; divides only when it is a new
+    /// worst, so the common case costs a multiply.
     #[inline(always)]
-    pub fn see(&mut self, fraction: f64, id: u64) {
-        if fraction > self.fraction {
-            *self = Worst { fraction, id };
+    pub fn see(&mut self, overlap: f64, r: f64, id: u64) {
+        if overlap > self.fraction * r {
+            let fraction = overlap / r;
+            if fraction > self.fraction {
+                *self = Worst { fraction, id };
+            }
         }
     }
 
@@ -293,7 +298,7 @@ fn pair_chunk<K: Kernel>(
             );
             block.push(k as u32, &g, &params[pair as usize], &data[k]);
             touching[k] = true;
-            worst.see(overlap / ri.min(rj), p.id[iu]);
+            worst.see(overlap, ri.min(rj), p.id[iu]);
             if block.is_full() {
                 flush(kernel, &inp.ctx, block, data, &mut out);
             }
@@ -327,8 +332,8 @@ mod tests {
     #[test]
     fn worst_keeps_the_first_of_equal_overlaps() {
         let mut w = Worst::default();
-        w.see(0.1, 5);
-        w.see(0.1, 6);
+        w.see(0.1, 1.0, 5);
+        w.see(0.2, 2.0, 6);
         assert_eq!(w.id, 5);
         assert_eq!(
             w.then(Worst {

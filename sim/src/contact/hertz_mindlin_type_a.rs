@@ -4,7 +4,7 @@
 //! whenever a model is made of exactly these three parts; the tests below hold it to the
 //! parts bit for bit, so the physics stays defined by the three part files.
 
-use super::kernel::{Block, Kernel};
+use super::kernel::{Block, Kernel, BLOCK};
 use super::PartContext;
 use crate::Vec3;
 
@@ -18,7 +18,10 @@ const SLIP_SPEED_EPS: f64 = 1e-12;
 impl Kernel for HertzMindlinTypeA {
     fn run(&self, ctx: &PartContext<'_>, b: &mut Block) {
         let dt = ctx.dt;
-        for q in 0..b.len {
+        // One straight-line body per contact: each branch of the parts is computed both
+        // ways and the right value selected (the same values as the parts' branches),
+        // so the loop has no mispredictions and the compiler can vectorise it.
+        for q in 0..b.len.min(BLOCK) {
             let n = Vec3::new(b.n[0][q], b.n[1][q], b.n[2][q]);
             let vt = Vec3::new(b.vt[0][q], b.vt[1][q], b.vt[2][q]);
             let overlap = b.overlap[q];
@@ -30,38 +33,28 @@ impl Kernel for HertzMindlinTypeA {
             let fn_total = elastic + b.damp_n[q] * root * b.vn[q];
 
             // tangential: no-slip Mindlin, history F_te (3) and S_t (1) at offset 0
-            let mut f = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
+            let f0 = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
             let s_prev = b.hist[3][q];
             let s_t = 8.0 * b.g_star[q] * sqrt_rd;
-            let size2 = f.norm_squared();
-            if size2 > 0.0 {
-                f -= n * f.dot(&n);
-                let in_plane2 = f.norm_squared();
-                if in_plane2 > 0.0 {
-                    f *= (size2 / in_plane2).sqrt();
-                }
-            }
-            if s_prev > 0.0 && s_t < s_prev {
-                f *= s_t / s_prev;
-            }
-            f += vt * (s_t * dt);
-            let mut ft = -f - vt * (b.damp_t[q] * root);
+            let size2 = f0.norm_squared();
+            let fr = f0 - n * f0.dot(&n);
+            let in_plane2 = fr.norm_squared();
+            let fs = fr * (size2 / in_plane2).sqrt();
+            let f1 = pick(size2 > 0.0, pick(in_plane2 > 0.0, fs, fr), f0);
+            let f2 = pick(s_prev > 0.0 && s_t < s_prev, f1 * (s_t / s_prev), f1);
+            let f3 = f2 + vt * (s_t * dt);
+            let ft_stick = -f3 - vt * (b.damp_t[q] * root);
             let limit = b.friction[q] * fn_total.abs();
-            if ft.norm_squared() > limit * limit {
-                let speed2 = vt.norm_squared();
-                let dir = if speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS {
-                    vt * (1.0 / speed2.sqrt())
-                } else {
-                    let m2 = f.norm_squared();
-                    if m2 > 0.0 {
-                        f * (1.0 / m2.sqrt())
-                    } else {
-                        Vec3::zeros()
-                    }
-                };
-                ft = -dir * limit;
-                f = dir * limit;
-            }
+            let slide = ft_stick.norm_squared() > limit * limit;
+            let speed2 = vt.norm_squared();
+            let m2 = f3.norm_squared();
+            let dir = pick(
+                speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS,
+                vt * (1.0 / speed2.sqrt()),
+                pick(m2 > 0.0, f3 * (1.0 / m2.sqrt()), Vec3::zeros()),
+            );
+            let ft = pick(slide, -dir * limit, ft_stick);
+            let f = pick(slide, dir * limit, f3);
             b.hist[0][q] = f.x;
             b.hist[1][q] = f.y;
             b.hist[2][q] = f.z;
@@ -76,15 +69,28 @@ impl Kernel for HertzMindlinTypeA {
 
             // rolling: type A spin resistance on each particle
             let mr = b.rolling_friction[q] * fn_total.abs();
-            for k in 0..3 {
-                b.force[k][q] = force[k];
-                b.torque_i[k][q] = ti[k];
-                b.torque_j[k][q] = tj[k];
-            }
+            b.force[0][q] = force.x;
+            b.force[1][q] = force.y;
+            b.force[2][q] = force.z;
+            b.torque_i[0][q] = ti.x;
+            b.torque_i[1][q] = ti.y;
+            b.torque_i[2][q] = ti.z;
+            b.torque_j[0][q] = tj.x;
+            b.torque_j[1][q] = tj.y;
+            b.torque_j[2][q] = tj.z;
             b.spin_i[q] = 0.0 + mr * b.r_i[q];
             b.spin_j[q] = 0.0 + mr * b.r_j[q];
         }
     }
+}
+
+#[inline(always)]
+fn pick(c: bool, a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(
+        if c { a.x } else { b.x },
+        if c { a.y } else { b.y },
+        if c { a.z } else { b.z },
+    )
 }
 
 #[cfg(test)]
