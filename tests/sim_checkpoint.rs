@@ -55,8 +55,12 @@ fn stopped_and_resumed_run_matches_the_straight_one() {
     .expect("runs");
     assert!(first.summary.interrupted);
     assert!(b.join("checkpoint.bin").exists());
-    let resumed = runner::resume(&opts(&b, None)).expect("resumes");
+    // resumed on two threads: the thread count changes no bit
+    let mut two = opts(&b, None);
+    two.resume_threads = Some(2);
+    let resumed = runner::resume(&two).expect("resumes");
     assert!(!resumed.summary.interrupted);
+    assert_eq!(resumed.summary.threads, 2);
 
     let ta = std::fs::read_to_string(a.join("timeseries.csv")).expect("a");
     let tb = std::fs::read_to_string(b.join("timeseries.csv")).expect("b");

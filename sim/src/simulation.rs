@@ -1,7 +1,8 @@
 //! A running simulation: the world plus the engine's own state (neighbour list, contact
 //! history, scratch, timers, threads), and the step that drives the stages in order:
-//! exchange -> integrate (first half) -> wall motion -> neighbour search -> pair contacts
-//! -> wall contacts -> body forces -> integrate (second half) -> observers.
+//! exchange -> first kick and drift -> wall motion -> neighbour search -> pair contacts
+//! -> one pass per bead (wall contacts, sums, second kick) -> body forces -> state check
+//! -> observers.
 
 use crate::bead_pass::{self, BeadInputs, ChunkScratch};
 use crate::checkpoint::State;
