@@ -46,8 +46,8 @@ pub struct BeadInputs<'a, K> {
     pub kick: Option<(f64, f64)>,
 }
 
-/// A chunk's wall contacts, their outputs, a hit buffer and a kernel block, reused
-/// from step to step.
+/// A chunk's new wall contacts (keys and history), a hit buffer and a kernel block,
+/// reused from step to step.
 #[derive(Debug, Default)]
 pub struct ChunkScratch {
     pub keys: Vec<WallKey>,

@@ -46,11 +46,6 @@ impl PairHistory {
         }
         std::mem::swap(self, spare);
     }
-
-    pub fn clear_slot(&mut self, k: usize) {
-        self.data[k] = [0.0; MAX_HISTORY];
-        self.touching[k] = false;
-    }
 }
 
 /// Renumbers pairs after particles were removed (`map[old] = new`, `u32::MAX` for

@@ -144,15 +144,6 @@ pub fn first_half_moved(
         .reduce(|| false, |a, b| a || b)
 }
 
-/// First half: v += F dt/2m, omega likewise, x += v dt.
-pub fn first_half(p: &mut Particles, dt: f64) {
-    let h = 0.5 * dt;
-    for i in 0..p.len() {
-        kick(p, i, h);
-        p.pos[i] += p.vel[i] * dt;
-    }
-}
-
 /// Second half: v += F dt/2m with the new forces. Returns the first particle whose
 /// state is not finite or faster than `max_speed`, for the state check to name.
 pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> {
