@@ -18,8 +18,10 @@ pub struct Measurement {
     pub beads: usize,
     pub threads: usize,
     pub steps: u64,
-    pub contacts_pp: usize,
-    pub contacts_pw: usize,
+    /// Averages over the timed steps (sampled every [`SAMPLE_EVERY`] steps).
+    pub pairs_listed: f64,
+    pub contacts_pp: f64,
+    pub contacts_pw: f64,
     pub us_per_step: f64,
     pub particle_steps_per_s: f64,
     /// (stage, microseconds per step)
@@ -74,6 +76,9 @@ pub fn build_bed(c: &SimConfig, beads: usize, threads: usize) -> Result<scenario
     scenario::finish(c, b, beads)
 }
 
+/// Steps between two samples of the contact counts (the counting is not timed).
+pub const SAMPLE_EVERY: u64 = 50;
+
 /// Steps a bed `warmup` then `steps` times and reports the timed part.
 pub fn measure(
     c: &SimConfig,
@@ -85,10 +90,22 @@ pub fn measure(
     let mut sc = build_bed(c, beads, threads)?;
     sc.sim.run_steps(warmup).context("warm-up")?;
     sc.sim.reset_timers();
-    let t0 = Instant::now();
-    sc.sim.run_steps(steps).context("timed steps")?;
-    let wall = t0.elapsed().as_secs_f64();
-    let (pp, pw) = sc.sim.contact_counts();
+    let (mut listed, mut pp, mut pw, mut samples) = (0.0, 0.0, 0.0, 0.0);
+    let mut wall = 0.0;
+    let mut left = steps;
+    while left > 0 {
+        let now = left.min(SAMPLE_EVERY);
+        let t0 = Instant::now();
+        sc.sim.run_steps(now).context("timed steps")?;
+        wall += t0.elapsed().as_secs_f64();
+        left -= now;
+        let (a, b) = sc.sim.contact_counts();
+        listed += sc.sim.listed_pairs() as f64;
+        pp += a as f64;
+        pw += b as f64;
+        samples += 1.0;
+    }
+    let samples: f64 = f64::max(samples, 1.0);
     let timers = sc.sim.timers();
     let per = |s: Stage| timers.get(s).as_secs_f64() * 1e6 / steps as f64;
     let stages = vec![
@@ -111,8 +128,9 @@ pub fn measure(
         beads,
         threads,
         steps,
-        contacts_pp: pp,
-        contacts_pw: pw,
+        pairs_listed: listed / samples,
+        contacts_pp: pp / samples,
+        contacts_pw: pw / samples,
         us_per_step: wall * 1e6 / steps as f64,
         particle_steps_per_s: beads as f64 * steps as f64 / wall,
         stages,

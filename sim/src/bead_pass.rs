@@ -8,7 +8,7 @@
 //! threads take contiguous chunks of beads, and the chunks' wall histories are joined in
 //! chunk order: the result is the same bits for any number of chunks.
 
-use crate::contact::kernel::{Block, Geometry, Kernel, Output};
+use crate::contact::kernel::{Block, Geometry, Kernel, Output, BLOCK};
 use crate::contact::{PartContext, MAX_HISTORY};
 use crate::gather::{Adjacency, Worst};
 use crate::history::{History, WallCursor, WallHistory, WallKey};
@@ -47,8 +47,11 @@ pub struct BeadInputs<'a, K> {
 }
 
 /// A chunk's new wall contacts (keys and history), a hit buffer and a kernel block,
-/// reused from step to step.
+/// reused from step to step. Each on its own cache lines: the chunks' threads update
+/// these vectors' lengths at every contact, and two of them sharing a line made two
+/// threads slower than one.
 #[derive(Debug, Default)]
+#[repr(align(128))]
 pub struct ChunkScratch {
     pub keys: Vec<WallKey>,
     pub data: Vec<History>,
@@ -228,7 +231,7 @@ fn flush<K: Kernel>(
     m: &mut Moving<'_>,
 ) {
     kernel.run(ctx, b);
-    for q in 0..b.len {
+    for q in 0..b.len.min(BLOCK) {
         b.history_into(q, &mut sc_data[b.slot[q] as usize]);
         let li = b.i[q] as usize - first;
         m.force[li] += Vec3::new(b.force[0][q], b.force[1][q], b.force[2][q]);

@@ -29,6 +29,7 @@ pub struct SimulationBuilder {
     threads: usize,
     batch: usize,
     fused: bool,
+    spatial_sort: bool,
     limits: Limits,
 }
 
@@ -60,6 +61,7 @@ impl SimulationBuilder {
             threads: 1,
             batch: 0,
             fused: true,
+            spatial_sort: true,
             limits: Limits::default(),
         }
     }
@@ -149,6 +151,16 @@ impl SimulationBuilder {
     /// bits either way; this is for checking that, and for profiling.
     pub fn short_cuts(&mut self, on: bool) -> &mut Self {
         self.fused = on;
+        self
+    }
+
+    /// Whether to renumber the beads in space order at each neighbour-list rebuild
+    /// (default on; see [`crate::reorder`]). It changes the order forces are summed in,
+    /// so results differ from an unsorted run in the last bits; it is the same on any
+    /// number of threads and across a resume either way. A model with a part that cannot
+    /// mirror its history is never renumbered.
+    pub fn spatial_sort(&mut self, on: bool) -> &mut Self {
+        self.spatial_sort = on;
         self
     }
 
@@ -248,6 +260,7 @@ impl SimulationBuilder {
         )?;
         sim.set_batch(self.batch);
         sim.set_cull_walls(self.fused);
+        sim.set_spatial_sort(self.spatial_sort);
         Ok(sim)
     }
 }

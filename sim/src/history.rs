@@ -70,6 +70,41 @@ pub fn remap_pairs(pairs: &mut Vec<[u32; 2]>, hist: &mut PairHistory, map: &[u32
     hist.touching.truncate(w);
 }
 
+/// Renumbers pairs after the particles were put in a new order (`map[old] = new`, any
+/// permutation), keeping only the touching pairs (the only ones whose history is
+/// carried). A pair whose particles swap order is stored the other way round, its
+/// history rewritten by `mirror`; the list ends sorted again.
+pub fn renumber_pairs(
+    pairs: &mut Vec<[u32; 2]>,
+    hist: &mut PairHistory,
+    map: &[u32],
+    mirror: impl Fn(&mut History),
+) {
+    let mut kept: Vec<([u32; 2], History)> = pairs
+        .iter()
+        .zip(&hist.data)
+        .zip(&hist.touching)
+        .filter(|(_, &t)| t)
+        .map(|((&[i, j], h), _)| {
+            let (a, b) = (map[i as usize], map[j as usize]);
+            let mut h = *h;
+            if a > b {
+                mirror(&mut h);
+                ([b, a], h)
+            } else {
+                ([a, b], h)
+            }
+        })
+        .collect();
+    kept.sort_unstable_by_key(|(p, _)| *p);
+    pairs.clear();
+    pairs.extend(kept.iter().map(|(p, _)| *p));
+    hist.data.clear();
+    hist.data.extend(kept.iter().map(|(_, h)| *h));
+    hist.touching.clear();
+    hist.touching.resize(pairs.len(), true);
+}
+
 /// Identity of a wall contact.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
@@ -112,6 +147,30 @@ impl WallHistory {
         }
         self.keys.truncate(w);
         self.data.truncate(w);
+    }
+}
+
+impl WallHistory {
+    /// Renumbers particles after they were put in a new order (`map[old] = new`, any
+    /// permutation) and sorts the contacts again.
+    pub fn renumber(&mut self, map: &[u32]) {
+        let mut kept: Vec<(WallKey, History)> = self
+            .keys
+            .iter()
+            .zip(&self.data)
+            .map(|(k, h)| {
+                let key = WallKey {
+                    particle: map[k.particle as usize],
+                    ..*k
+                };
+                (key, *h)
+            })
+            .collect();
+        kept.sort_unstable_by_key(|(k, _)| *k);
+        self.keys.clear();
+        self.keys.extend(kept.iter().map(|(k, _)| *k));
+        self.data.clear();
+        self.data.extend(kept.iter().map(|(_, h)| *h));
     }
 }
 

@@ -21,6 +21,7 @@ pub mod motion;
 pub mod neighbor;
 pub mod particles;
 pub mod pipeline;
+pub mod reorder;
 pub mod sanity;
 pub mod simulation;
 pub mod timestep;

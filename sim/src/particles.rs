@@ -105,6 +105,27 @@ impl Particles {
         map
     }
 
+    /// Puts the particles in a new order: new index k holds old particle `order[k]`
+    /// (`order` is a permutation of the indices).
+    pub fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let moved: Vec<T> = order.iter().map(|&o| v[o as usize]).collect();
+            *v = moved;
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.omega, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.spin_resist, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.material, order);
+    }
+
     /// Translational plus rotational kinetic energy (J).
     pub fn kinetic_energy(&self) -> f64 {
         let mut e = 0.0;

@@ -11,12 +11,13 @@ use crate::contact::kernel::{Fused, Generic, Kernel, Output};
 use crate::contact::{ContactModel, PartContext};
 use crate::error::SimError;
 use crate::gather::{self, Adjacency, PairInputs, DEFAULT_BATCH};
-use crate::history::{remap_pairs, PairHistory, WallHistory};
+use crate::history::{remap_pairs, renumber_pairs, PairHistory, WallHistory};
 use crate::hooks::{BodyForce, Observer};
 use crate::insertion::Inserter;
 use crate::integrate;
 use crate::neighbor::NeighborList;
 use crate::pipeline::{Stage, StageTimers};
+use crate::reorder;
 use crate::sanity::{self, Limits};
 use crate::timestep::ResolvedStep;
 use crate::world::{Removal, World};
@@ -48,6 +49,12 @@ pub struct Simulation {
     near_dirty: bool,
     /// Look only at the walls in `near` (off: every wall for every bead).
     cull_walls: bool,
+    /// Renumber the beads in space order at each rebuild (and the model can).
+    spatial_sort: bool,
+    /// New order, its inverse and the sort's cell counts, reused.
+    order: Vec<u32>,
+    order_map: Vec<u32>,
+    order_cells: Vec<u32>,
     wall_hist: WallHistory,
     wall_spare: WallHistory,
     bead_scratch: Vec<ChunkScratch>,
@@ -107,6 +114,10 @@ impl Simulation {
             near_disp: Vec::new(),
             near_dirty: true,
             cull_walls: true,
+            spatial_sort: false,
+            order: Vec::new(),
+            order_map: Vec::new(),
+            order_cells: Vec::new(),
             wall_hist: WallHistory::new(stride),
             wall_spare: WallHistory::new(stride),
             bead_scratch: Vec::new(),
@@ -125,6 +136,10 @@ impl Simulation {
 
     pub(crate) fn set_batch(&mut self, batch: usize) {
         self.batch = batch;
+    }
+
+    pub(crate) fn set_spatial_sort(&mut self, on: bool) {
+        self.spatial_sort = on && self.model.can_mirror();
     }
 
     pub(crate) fn set_cull_walls(&mut self, on: bool) {
@@ -224,6 +239,11 @@ impl Simulation {
     }
 
     /// Contacts in the last force evaluation: (particle pairs, particle-wall).
+    /// Pairs in the Verlet list (touching or not).
+    pub fn listed_pairs(&self) -> usize {
+        self.neighbors.pairs.len()
+    }
+
     pub fn contact_counts(&self) -> (usize, usize) {
         (
             self.pair_hist.touching.iter().filter(|t| **t).count(),
@@ -347,6 +367,9 @@ impl Simulation {
         t = self.timers.add(Stage::WallMotion, t);
 
         if moved || self.neighbors.must_rebuild(n) {
+            if self.spatial_sort {
+                self.renumber();
+            }
             self.old_pairs.clear();
             self.old_pairs.extend_from_slice(&self.neighbors.pairs);
             self.neighbors
@@ -472,6 +495,31 @@ impl Simulation {
         self.timers.add(Stage::Observers, t);
         self.timers.count_step();
         Ok(())
+    }
+
+    /// Puts the beads in space order (see [`crate::reorder`]), renumbering the
+    /// histories with them. Called just before a rebuild, which makes the pair list,
+    /// adjacency and near-wall sets afresh for the new numbers.
+    fn renumber(&mut self) {
+        let p = &mut self.world.particles;
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        let cell = 2.0 * rmax + self.neighbors.skin;
+        if !reorder::spatial_order(&p.pos, cell, &mut self.order, &mut self.order_cells) {
+            return;
+        }
+        p.permute(&self.order);
+        reorder::inverse(&self.order, &mut self.order_map);
+        let model = &self.model;
+        renumber_pairs(
+            &mut self.neighbors.pairs,
+            &mut self.pair_hist,
+            &self.order_map,
+            |h| {
+                model.mirror_history(h);
+            },
+        );
+        self.wall_hist.renumber(&self.order_map);
+        self.adj_dirty = true;
     }
 
     /// Takes out particles past the sinks, then inserts the batches due.

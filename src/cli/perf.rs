@@ -18,9 +18,15 @@ pub struct PerfCmd {
     /// Thread counts, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub threads: Vec<usize>,
-    /// Particle-steps to time per measurement (steps = this / beads, at least 20).
-    #[arg(long, default_value_t = 6_000_000)]
-    pub particle_steps: u64,
+    /// Steps to time per measurement, the same for every bed size: the beds are scaled
+    /// copies of one another, so after the same steps they are in the same state (a bed
+    /// timed for fewer steps would still be in its first, densest contact) and their
+    /// costs compare per bead.
+    #[arg(long, default_value_t = 1000)]
+    pub steps: u64,
+    /// Steps run before timing, the same for every bed size.
+    #[arg(long, default_value_t = 200)]
+    pub warmup_steps: u64,
     /// Write the measurements as JSON here too.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -31,25 +37,33 @@ impl PerfCmd {
         let paper = config::load(&self.config, &[])?;
         let mut all = Vec::new();
         println!(
-            "| beads | threads | steps | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | walls + sums + kick 2 | kick 1 + drift + check | other |"
+            "| beads | threads | steps | listed pairs | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | pairs, ns per listed pair | walls + sums + kick 2 | kick 1 + drift + check | per-bead stages, ns per bead | other |"
         );
-        println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for &n in &self.beads {
             let cfg = perf::bed_config(&paper, n);
-            let steps = (self.particle_steps / n as u64).max(20);
             for &t in &self.threads {
-                let m = perf::measure(&cfg, n, t, steps / 4 + 10, steps)?;
-                let st: Vec<String> = m.stages.iter().map(|(_, v)| format!("{v:.2}")).collect();
+                let m = perf::measure(&cfg, n, t, self.warmup_steps, self.steps.max(1))?;
+                let st = |k: usize| m.stages.get(k).map_or(0.0, |(_, v)| *v);
+                let per_pair = st(1) * 1e3 / m.pairs_listed.max(1.0);
+                let per_bead = (st(2) + st(3)) * 1e3 / m.beads.max(1) as f64;
                 println!(
-                    "| {} | {} | {} | {} | {} | {:.2} | {:.3e} | {} |",
+                    "| {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
                     m.beads,
                     m.threads,
                     m.steps,
+                    m.pairs_listed,
                     m.contacts_pp,
                     m.contacts_pw,
                     m.us_per_step,
                     m.particle_steps_per_s,
-                    st.join(" | ")
+                    st(0),
+                    st(1),
+                    per_pair,
+                    st(2),
+                    st(3),
+                    per_bead,
+                    st(4)
                 );
                 all.push(m);
             }

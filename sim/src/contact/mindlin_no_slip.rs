@@ -36,6 +36,15 @@ impl ContactPart for MindlinNoSlip {
         4
     }
 
+    /// The stored force (entries 0-2) is the force on i, so it changes sign; the
+    /// stiffness (entry 3) is the pair's.
+    fn mirror_history(&self, h: &mut [f64]) -> bool {
+        for f in h.iter_mut().take(3) {
+            *f = -*f;
+        }
+        true
+    }
+
     fn apply(&self, ctx: &PartContext<'_>, contacts: &mut [Contact], h: usize) {
         for c in contacts {
             let p = &ctx.pairs[c.pair as usize];

@@ -108,6 +108,15 @@ pub trait ContactPart: Send + Sync + std::fmt::Debug {
     /// Acts on a batch of contacts; `history` is this part's offset into
     /// [`Contact::history`].
     fn apply(&self, ctx: &PartContext<'_>, contacts: &mut [Contact], history: usize);
+
+    /// Rewrites this part's history (its own `history_len()` entries) for the same
+    /// contact seen from the other particle: i and j swapped, so `n`, the relative motion
+    /// and every force on i change sign. Returns whether it could. The engine renumbers
+    /// particles for locality only when every part of the model can; the default is
+    /// right for parts without history.
+    fn mirror_history(&self, _history: &mut [f64]) -> bool {
+        self.history_len() == 0
+    }
 }
 
 /// Free parameters of a part, by name, from config. Parts take what they know and the
@@ -223,6 +232,20 @@ impl ContactModel {
     /// Names of the parts in the order they act.
     pub fn part_names(&self) -> Vec<&'static str> {
         self.parts.iter().map(|(p, _)| p.name()).collect()
+    }
+
+    /// Rewrites a pair's history for i and j swapped (see
+    /// [`ContactPart::mirror_history`]); false if some part cannot.
+    pub fn mirror_history(&self, h: &mut [f64; MAX_HISTORY]) -> bool {
+        self.parts.iter().all(|(part, offset)| {
+            let end = offset + part.history_len();
+            part.mirror_history(&mut h[*offset..end])
+        })
+    }
+
+    /// Whether every part can mirror its history, so particles may be renumbered.
+    pub fn can_mirror(&self) -> bool {
+        self.mirror_history(&mut [0.0; MAX_HISTORY])
     }
 
     /// Runs every part over a batch.
