@@ -36,6 +36,16 @@ struct Segment {
     nx: f64,
     nz: f64,
     len: f64,
+    /// The vertex ending the segment, whether it is convex, and the next segment's start
+    /// and direction (zero direction after the last): what the vertex test needs, kept
+    /// beside the segment so that the test is one load of one record.
+    vx: f64,
+    vz: f64,
+    convex_end: bool,
+    next_x0: f64,
+    next_z0: f64,
+    next_dx: f64,
+    next_dz: f64,
 }
 
 impl Sawtooth {
@@ -73,7 +83,7 @@ impl Sawtooth {
         if length - end > 1e-12 * length {
             vertices.push((length, 0.0));
         }
-        let segs = vertices
+        let mut segs: Vec<Segment> = vertices
             .windows(2)
             .map(|w| {
                 let ((x0, z0), (x1, z1)) = (w[0], w[1]);
@@ -87,9 +97,28 @@ impl Sawtooth {
                     nx: -dz,
                     nz: dx,
                     len,
+                    vx: x1,
+                    vz: z1,
+                    convex_end: false,
+                    next_x0: 0.0,
+                    next_z0: 0.0,
+                    next_dx: 0.0,
+                    next_dz: 0.0,
                 }
             })
             .collect();
+        let nverts = vertices.len();
+        for s in 0..segs.len() {
+            let m = s + 1;
+            // a tooth tip, or the open end's edge
+            segs[s].convex_end = (m % 2 == 1 && m < 2 * teeth) || (m + 1 == nverts && m > 0);
+            if let Some(&n) = segs.get(s + 1) {
+                segs[s].next_x0 = n.x0;
+                segs[s].next_z0 = n.z0;
+                segs[s].next_dx = n.dx;
+                segs[s].next_dz = n.dz;
+            }
+        }
         Ok(Sawtooth {
             segs,
             height: h,
@@ -132,11 +161,6 @@ impl Sawtooth {
         }
     }
 
-    /// Whether vertex m is convex (a tooth tip or the open end's edge).
-    fn convex(&self, m: usize) -> bool {
-        (m % 2 == 1 && m < 2 * self.teeth) || (m + 1 == self.vertices.len() && m > 0)
-    }
-
     /// Feature ids: segment s is 2s; the vertex ending segment s is 2s + 1. So the loop
     /// below produces hits already in increasing id.
     #[inline]
@@ -148,7 +172,7 @@ impl Sawtooth {
         self.hits_near(p, r, out);
     }
 
-    #[inline(never)]
+    #[inline]
     fn hits_near(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         let nseg = self.segs.len();
         // Only segments whose x-extent meets [x - r, x + r] can be within r. The bounds
@@ -158,7 +182,8 @@ impl Sawtooth {
         let widen = 1e-9 * self.period;
         let seg_at = |x: f64| -> usize {
             let x = x.max(0.0);
-            let k = (x * self.inv_period) as usize;
+            // through i64: a cast to usize costs several times more instructions here
+            let k = (x * self.inv_period) as i64 as usize;
             let u = x - k as f64 * self.period;
             2 * k + usize::from(u > self.rise)
         };
@@ -175,8 +200,10 @@ impl Sawtooth {
     #[inline(always)]
     fn hits_in(&self, p: Vec3, r: f64, s_lo: usize, s_hi: usize, out: &mut Vec<WallHit>) {
         let (px, pz) = (p.x, p.z);
-        for s in s_lo..=s_hi {
-            let g = &self.segs[s];
+        let Some(segs) = self.segs.get(s_lo..=s_hi) else {
+            return;
+        };
+        for (s, g) in (s_lo..).zip(segs) {
             let (ex, ez) = (px - g.x0, pz - g.z0);
             let along = ex * g.dx + ez * g.dz;
             if along > 0.0 && along < g.len {
@@ -188,15 +215,11 @@ impl Sawtooth {
                         overlap: r - d,
                     });
                 }
-            } else if along >= g.len && self.convex(s + 1) {
-                // The vertex ending this segment, touched from its own wedge only.
-                let next_ok = match self.segs.get(s + 1) {
-                    Some(n) => (px - n.x0) * n.dx + (pz - n.z0) * n.dz <= 0.0,
-                    None => true,
-                };
-                if next_ok {
-                    let (vx, vz) = self.vertices[s + 1];
-                    let (ex, ez) = (vx - px, vz - pz);
+            } else if along >= g.len && g.convex_end {
+                // The vertex ending this segment, touched from its own wedge only (after
+                // the last segment the next direction is zero, so the test passes).
+                if (px - g.next_x0) * g.next_dx + (pz - g.next_z0) * g.next_dz <= 0.0 {
+                    let (ex, ez) = (g.vx - px, g.vz - pz);
                     let dist2 = ex * ex + ez * ez;
                     if dist2 < r * r && dist2 > 0.0 {
                         let dist = dist2.sqrt();
