@@ -136,3 +136,31 @@ pub fn measure(
         stages,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_bed_is_measured_and_its_counts_are_averaged() {
+        let paper = crate::config::load(std::path::Path::new("configs/paper.toml"), &[])
+            .expect("the paper config loads");
+        let cfg = bed_config(&paper, 300);
+        // the trough is not scaled below the paper's size
+        assert_eq!(cfg.trough.length_mm, paper.trough.length_mm);
+        let m = measure(&cfg, 300, 1, 5, 2 * SAMPLE_EVERY + 7).expect("runs");
+        assert_eq!((m.beads, m.threads, m.steps), (300, 1, 107));
+        // a touching stack: every bead listed with its neighbours, most of them touching
+        assert!(m.pairs_listed > 300.0, "{}", m.pairs_listed);
+        assert!(m.contacts_pp > 0.0 && m.contacts_pp <= m.pairs_listed);
+        assert!(m.us_per_step > 0.0 && m.particle_steps_per_s > 0.0);
+        let staged: f64 = m.stages.iter().map(|(_, v)| v).sum();
+        assert!(
+            staged > 0.0 && staged <= 1.05 * m.us_per_step,
+            "{staged} {}",
+            m.us_per_step
+        );
+        let scaled = bed_config(&paper, 15_000);
+        assert!((scaled.trough.length_mm / paper.trough.length_mm - 10f64.sqrt()).abs() < 1e-12);
+    }
+}

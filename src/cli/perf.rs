@@ -27,6 +27,10 @@ pub struct PerfCmd {
     /// Steps run before timing, the same for every bed size.
     #[arg(long, default_value_t = 200)]
     pub warmup_steps: u64,
+    /// Times each measurement is made (from a fresh bed); the fastest is reported, since
+    /// on a shared machine a slow run says more about the neighbours than about the code.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
     /// Write the measurements as JSON here too.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -43,7 +47,14 @@ impl PerfCmd {
         for &n in &self.beads {
             let cfg = perf::bed_config(&paper, n);
             for &t in &self.threads {
-                let m = perf::measure(&cfg, n, t, self.warmup_steps, self.steps.max(1))?;
+                let mut best: Option<perf::Measurement> = None;
+                for _ in 0..self.repeat.max(1) {
+                    let m = perf::measure(&cfg, n, t, self.warmup_steps, self.steps.max(1))?;
+                    if best.as_ref().is_none_or(|b| m.us_per_step < b.us_per_step) {
+                        best = Some(m);
+                    }
+                }
+                let Some(m) = best else { continue };
                 let st = |k: usize| m.stages.get(k).map_or(0.0, |(_, v)| *v);
                 let per_pair = st(1) * 1e3 / m.pairs_listed.max(1.0);
                 let per_bead = (st(2) + st(3)) * 1e3 / m.beads.max(1) as f64;

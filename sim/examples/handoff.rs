@@ -1,0 +1,107 @@
+//! How much a hand-off between two threads costs on this machine: two equal tasks run
+//! one after the other, through `rayon::join`, through `rayon::join` with the other
+//! worker kept spinning on `rayon::yield_now` (what the engine does), and through a
+//! plain thread spinning on an atomic. Numbers for docs/PERFORMANCE.md ("Threads").
+//!
+//!     cargo run --release -p sim --example handoff -- 2000 20000
+
+use std::hint::black_box;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+/// A task of `n` rounds of eight independent multiply-adds (about 3 ns a round).
+fn work(n: u64) -> f64 {
+    let mut a = [1.0f64; 8];
+    for i in 0..n {
+        for x in a.iter_mut() {
+            *x = *x * 1.000_000_1 + (i as f64) * 1e-12;
+        }
+    }
+    black_box(a.iter().sum())
+}
+
+fn per_pair(iters: u32, f: impl FnOnce()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64() * 1e6 / f64::from(iters)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let sizes: Vec<u64> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse())
+        .collect::<Result<_, _>>()?;
+    let sizes = if sizes.is_empty() {
+        vec![200, 2000, 20000]
+    } else {
+        sizes
+    };
+    let iters = 20_000u32;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread |");
+    println!("|---:|---:|---:|---:|---:|");
+    for n in sizes {
+        let serial = per_pair(iters, || {
+            for _ in 0..iters {
+                black_box(work(n));
+                black_box(work(n));
+            }
+        });
+        let join = per_pair(iters, || {
+            pool.install(|| {
+                for _ in 0..iters {
+                    rayon::join(|| black_box(work(n)), || black_box(work(n)));
+                }
+            })
+        });
+        let spinning = per_pair(iters, || {
+            pool.install(|| {
+                let done = AtomicBool::new(false);
+                rayon::scope(|s| {
+                    s.spawn(|_| {
+                        while !done.load(Ordering::Acquire) {
+                            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                                std::hint::spin_loop();
+                            }
+                        }
+                    });
+                    for _ in 0..iters {
+                        rayon::join(|| black_box(work(n)), || black_box(work(n)));
+                    }
+                    done.store(true, Ordering::Release);
+                });
+            })
+        });
+        let (go, done, stop) = (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
+        let thread = per_pair(iters, || {
+            std::thread::scope(|s| {
+                s.spawn(|| {
+                    let mut seen = 0;
+                    loop {
+                        let g = go.load(Ordering::Acquire);
+                        if stop.load(Ordering::Acquire) {
+                            break;
+                        }
+                        if g == seen {
+                            std::hint::spin_loop();
+                            continue;
+                        }
+                        seen = g;
+                        black_box(work(n));
+                        done.store(g, Ordering::Release);
+                    }
+                });
+                for k in 1..=u64::from(iters) {
+                    go.store(k, Ordering::Release);
+                    black_box(work(n));
+                    while done.load(Ordering::Acquire) != k {
+                        std::hint::spin_loop();
+                    }
+                }
+                stop.store(true, Ordering::Release);
+            })
+        });
+        println!("| {n} | {serial:.2} | {join:.2} | {spinning:.2} | {thread:.2} |");
+    }
+    Ok(())
+}
