@@ -238,12 +238,12 @@ impl Simulation {
         self.neighbors.builds
     }
 
-    /// Contacts in the last force evaluation: (particle pairs, particle-wall).
     /// Pairs in the Verlet list (touching or not).
     pub fn listed_pairs(&self) -> usize {
         self.neighbors.pairs.len()
     }
 
+    /// Contacts in the last force evaluation: (particle pairs, particle-wall).
     pub fn contact_counts(&self) -> (usize, usize) {
         (
             self.pair_hist.touching.iter().filter(|t| **t).count(),
