@@ -311,6 +311,7 @@ fn chunk<K: Kernel>(
             sc.hits.clear();
             match &wall.shape {
                 Shape::Plane(pl) => sc.hits.extend(pl.hit(x - disp, r)),
+                Shape::Sawtooth(st) => st.hits(x - disp, r, &mut sc.hits),
                 shape => shape.hits(x - disp, r, &mut sc.hits),
             }
             for h in &sc.hits {

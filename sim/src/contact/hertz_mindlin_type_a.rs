@@ -48,10 +48,16 @@ impl Kernel for HertzMindlinTypeA {
             let slide = ft_stick.norm_squared() > limit * limit;
             let speed2 = vt.norm_squared();
             let m2 = f3.norm_squared();
+            // The sliding direction is vt / |vt|, or failing that f3 / |f3|: the vector
+            // is picked before the root, so one root and one division serve both cases
+            // (the same bits as normalising each and picking after).
+            let moving = speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS;
+            let along = pick(moving, vt, f3);
+            let along2 = if moving { speed2 } else { m2 };
             let dir = pick(
-                speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS,
-                vt * (1.0 / speed2.sqrt()),
-                pick(m2 > 0.0, f3 * (1.0 / m2.sqrt()), Vec3::zeros()),
+                moving || m2 > 0.0,
+                along * (1.0 / along2.sqrt()),
+                Vec3::zeros(),
             );
             let ft = pick(slide, -dir * limit, ft_stick);
             let f = pick(slide, dir * limit, f3);

@@ -163,7 +163,7 @@ impl Sawtooth {
 
     /// Feature ids: segment s is 2s; the vertex ending segment s is 2s + 1. So the loop
     /// below produces hits already in increasing id.
-    #[inline]
+    #[inline(always)]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         // Most beads of a bed are wholly above the tooth tips: nothing to look at.
         if p.z - r >= self.height || p.x + r <= 0.0 || p.x - r > self.length {
@@ -172,38 +172,35 @@ impl Sawtooth {
         self.hits_near(p, r, out);
     }
 
-    #[inline]
+    #[inline(always)]
     fn hits_near(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
-        let nseg = self.segs.len();
         // Only segments whose x-extent meets [x - r, x + r] can be within r. The bounds
         // are widened by far more than the rounding of a product so that none is missed;
         // every candidate is then tested exactly. Truncation equals floor here since the
-        // arguments are clamped to >= 0 first.
+        // argument is clamped to >= 0 first.
         let widen = 1e-9 * self.period;
-        let seg_at = |x: f64| -> usize {
-            let x = x.max(0.0);
-            // through i64: a cast to usize costs several times more instructions here
-            let k = (x * self.inv_period) as i64 as usize;
-            let u = x - k as f64 * self.period;
-            2 * k + usize::from(u > self.rise)
-        };
+        let lo = (p.x - r - widen).max(0.0);
+        // through i64: a cast to usize costs several times more instructions here
+        let k = (lo * self.inv_period) as i64 as usize;
+        let u = lo - k as f64 * self.period;
         // one below: a convex vertex is tested with the segment it ends
-        let s_lo = seg_at(p.x - r - widen).saturating_sub(1);
-        let s_hi = seg_at(p.x + r + widen).min(nseg - 1);
-        if s_lo > s_hi {
-            return;
-        }
-        self.hits_in(p, r, s_lo, s_hi, out);
+        let s_lo = (2 * k + usize::from(u > self.rise)).saturating_sub(1);
+        // the candidates end at the first segment starting beyond x + r
+        self.hits_from(p, r, s_lo, p.x + r + widen, out);
     }
 
-    /// The hits of segments `s_lo..=s_hi` (and the convex vertices ending them).
+    /// The hits of the segments from `s_lo` on that start at or before `x_hi` (and of
+    /// the convex vertices ending them).
     #[inline(always)]
-    fn hits_in(&self, p: Vec3, r: f64, s_lo: usize, s_hi: usize, out: &mut Vec<WallHit>) {
+    fn hits_from(&self, p: Vec3, r: f64, s_lo: usize, x_hi: f64, out: &mut Vec<WallHit>) {
         let (px, pz) = (p.x, p.z);
-        let Some(segs) = self.segs.get(s_lo..=s_hi) else {
+        let Some(segs) = self.segs.get(s_lo..) else {
             return;
         };
         for (s, g) in (s_lo..).zip(segs) {
+            if g.x0 > x_hi {
+                break;
+            }
             let (ex, ez) = (px - g.x0, pz - g.z0);
             let along = ex * g.dx + ez * g.dz;
             if along > 0.0 && along < g.len {
@@ -300,7 +297,6 @@ mod tests {
         // against asking every segment, for spheres all over and just around the teeth,
         // tooth boundaries included
         let s = paper();
-        let all = s.segs.len() - 1;
         let mut seed = 99u64;
         let mut next = || {
             seed = seed
@@ -324,7 +320,7 @@ mod tests {
             b.clear();
             s.hits(p, r, &mut a);
             if !(p.z - r >= s.height || p.x + r <= 0.0 || p.x - r > s.length) {
-                s.hits_in(p, r, 0, all, &mut b);
+                s.hits_from(p, r, 0, f64::INFINITY, &mut b);
             }
             assert_eq!(a, b, "x {x} z {} r {r}", p.z);
             touched += usize::from(!a.is_empty());
