@@ -15,78 +15,175 @@ pub struct HertzMindlinTypeA;
 /// (as in the tangential part).
 const SLIP_SPEED_EPS: f64 = 1e-12;
 
+/// The instruction sets the kernel's loop is compiled for. Each runs the same Rust
+/// arithmetic (Rust never fuses a multiply and an add unless told to, and roots and
+/// divisions are correctly rounded at any width), so all give the same bits; wider
+/// vectors take more contacts per instruction (docs/PERFORMANCE.md, round f).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// What the build targets (SSE2 on x86-64): two contacts per instruction.
+    Baseline,
+    /// Four.
+    Avx2,
+    /// Eight.
+    Avx512,
+}
+
+impl Isa {
+    /// The widest this CPU runs, found once per process.
+    pub fn detected() -> Isa {
+        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(|| Isa::available().last().copied().unwrap_or(Isa::Baseline))
+    }
+
+    /// Every level this CPU runs, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        let mut v = vec![Isa::Baseline];
+        if Isa::Avx2.supported() {
+            v.push(Isa::Avx2);
+        }
+        if Isa::Avx512.supported() {
+            v.push(Isa::Avx512);
+        }
+        v
+    }
+
+    fn supported(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+}
+
+impl HertzMindlinTypeA {
+    /// Runs the block on `isa`, or on the baseline where this CPU lacks it.
+    pub fn run_on(isa: Isa, ctx: &PartContext<'_>, b: &mut Block) {
+        #[cfg(target_arch = "x86_64")]
+        match isa {
+            Isa::Avx512 if isa.supported() => {
+                // SAFETY: the CPU has AVX-512F, checked by `supported` just above.
+                #[allow(unsafe_code)]
+                unsafe {
+                    run_avx512(ctx, b)
+                };
+                return;
+            }
+            Isa::Avx2 if isa.supported() => {
+                // SAFETY: the CPU has AVX2, checked by `supported` just above.
+                #[allow(unsafe_code)]
+                unsafe {
+                    run_avx2(ctx, b)
+                };
+                return;
+            }
+            _ => {}
+        }
+        let _ = isa;
+        run_block(ctx, b);
+    }
+}
+
 impl Kernel for HertzMindlinTypeA {
     fn run(&self, ctx: &PartContext<'_>, b: &mut Block) {
-        let dt = ctx.dt;
-        // One straight-line body per contact: each branch of the parts is computed both
-        // ways and the right value selected (the same values as the parts' branches),
-        // so the loop has no mispredictions and the compiler can vectorise it.
-        for q in 0..b.len.min(BLOCK) {
-            let n = Vec3::new(b.n[0][q], b.n[1][q], b.n[2][q]);
-            let vt = Vec3::new(b.vt[0][q], b.vt[1][q], b.vt[2][q]);
-            let overlap = b.overlap[q];
+        Self::run_on(Isa::detected(), ctx, b);
+    }
+}
 
-            // normal: Hertz with restitution damping
-            let sqrt_rd = (b.r_eff[q] * overlap).sqrt();
-            let root = (sqrt_rd * b.m_eff[q]).sqrt();
-            let elastic = (4.0 / 3.0) * b.e_star[q] * sqrt_rd * overlap;
-            let fn_total = elastic + b.damp_n[q] * root * b.vn[q];
+/// The kernel loop compiled for AVX2. Unsafe only because it must not run on a CPU
+/// without AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(unsafe_code)]
+unsafe fn run_avx2(ctx: &PartContext<'_>, b: &mut Block) {
+    run_block(ctx, b);
+}
 
-            // tangential: no-slip Mindlin, history F_te (3) and S_t (1) at offset 0
-            let f0 = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
-            let s_prev = b.hist[3][q];
-            let s_t = 8.0 * b.g_star[q] * sqrt_rd;
-            let size2 = f0.norm_squared();
-            let fr = f0 - n * f0.dot(&n);
-            let in_plane2 = fr.norm_squared();
-            let fs = fr * (size2 / in_plane2).sqrt();
-            let f1 = pick(size2 > 0.0, pick(in_plane2 > 0.0, fs, fr), f0);
-            let f2 = pick(s_prev > 0.0 && s_t < s_prev, f1 * (s_t / s_prev), f1);
-            let f3 = f2 + vt * (s_t * dt);
-            let ft_stick = -f3 - vt * (b.damp_t[q] * root);
-            let limit = b.friction[q] * fn_total.abs();
-            let slide = ft_stick.norm_squared() > limit * limit;
-            let speed2 = vt.norm_squared();
-            let m2 = f3.norm_squared();
-            // The sliding direction is vt / |vt|, or failing that f3 / |f3|: the vector
-            // is picked before the root, so one root and one division serve both cases
-            // (the same bits as normalising each and picking after).
-            let moving = speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS;
-            let along = pick(moving, vt, f3);
-            let along2 = if moving { speed2 } else { m2 };
-            let dir = pick(
-                moving || m2 > 0.0,
-                along * (1.0 / along2.sqrt()),
-                Vec3::zeros(),
-            );
-            let ft = pick(slide, -dir * limit, ft_stick);
-            let f = pick(slide, dir * limit, f3);
-            b.hist[0][q] = f.x;
-            b.hist[1][q] = f.y;
-            b.hist[2][q] = f.z;
-            b.hist[3][q] = s_t;
-            // The parts accumulate onto zeroed outputs; `0 + x` keeps the sign of a
-            // zero exactly as they do.
-            let ft_sum = Vec3::zeros() + ft;
-            let arm = n.cross(&ft);
-            let force = ft_sum - n * fn_total;
-            let ti = Vec3::zeros() + arm * b.r_i[q];
-            let tj = Vec3::zeros() + arm * b.r_j[q];
+/// The kernel loop compiled for AVX-512F. Unsafe only because it must not run on a CPU
+/// without AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(unsafe_code)]
+unsafe fn run_avx512(ctx: &PartContext<'_>, b: &mut Block) {
+    run_block(ctx, b);
+}
 
-            // rolling: type A spin resistance on each particle
-            let mr = b.rolling_friction[q] * fn_total.abs();
-            b.force[0][q] = force.x;
-            b.force[1][q] = force.y;
-            b.force[2][q] = force.z;
-            b.torque_i[0][q] = ti.x;
-            b.torque_i[1][q] = ti.y;
-            b.torque_i[2][q] = ti.z;
-            b.torque_j[0][q] = tj.x;
-            b.torque_j[1][q] = tj.y;
-            b.torque_j[2][q] = tj.z;
-            b.spin_i[q] = 0.0 + mr * b.r_i[q];
-            b.spin_j[q] = 0.0 + mr * b.r_j[q];
-        }
+#[inline(always)]
+fn run_block(ctx: &PartContext<'_>, b: &mut Block) {
+    let dt = ctx.dt;
+    // One straight-line body per contact: each branch of the parts is computed both
+    // ways and the right value selected (the same values as the parts' branches),
+    // so the loop has no mispredictions and the compiler can vectorise it.
+    for q in 0..b.len.min(BLOCK) {
+        let n = Vec3::new(b.n[0][q], b.n[1][q], b.n[2][q]);
+        let vt = Vec3::new(b.vt[0][q], b.vt[1][q], b.vt[2][q]);
+        let overlap = b.overlap[q];
+
+        // normal: Hertz with restitution damping
+        let sqrt_rd = (b.r_eff[q] * overlap).sqrt();
+        let root = (sqrt_rd * b.m_eff[q]).sqrt();
+        let elastic = (4.0 / 3.0) * b.e_star[q] * sqrt_rd * overlap;
+        let fn_total = elastic + b.damp_n[q] * root * b.vn[q];
+
+        // tangential: no-slip Mindlin, history F_te (3) and S_t (1) at offset 0
+        let f0 = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
+        let s_prev = b.hist[3][q];
+        let s_t = 8.0 * b.g_star[q] * sqrt_rd;
+        let size2 = f0.norm_squared();
+        let fr = f0 - n * f0.dot(&n);
+        let in_plane2 = fr.norm_squared();
+        let fs = fr * (size2 / in_plane2).sqrt();
+        let f1 = pick(size2 > 0.0, pick(in_plane2 > 0.0, fs, fr), f0);
+        let f2 = pick(s_prev > 0.0 && s_t < s_prev, f1 * (s_t / s_prev), f1);
+        let f3 = f2 + vt * (s_t * dt);
+        let ft_stick = -f3 - vt * (b.damp_t[q] * root);
+        let limit = b.friction[q] * fn_total.abs();
+        let slide = ft_stick.norm_squared() > limit * limit;
+        let speed2 = vt.norm_squared();
+        let m2 = f3.norm_squared();
+        // The sliding direction is vt / |vt|, or failing that f3 / |f3|: the vector
+        // is picked before the root, so one root and one division serve both cases
+        // (the same bits as normalising each and picking after).
+        let moving = speed2 > SLIP_SPEED_EPS * SLIP_SPEED_EPS;
+        let along = pick(moving, vt, f3);
+        let along2 = if moving { speed2 } else { m2 };
+        let dir = pick(
+            moving || m2 > 0.0,
+            along * (1.0 / along2.sqrt()),
+            Vec3::zeros(),
+        );
+        let ft = pick(slide, -dir * limit, ft_stick);
+        let f = pick(slide, dir * limit, f3);
+        b.hist[0][q] = f.x;
+        b.hist[1][q] = f.y;
+        b.hist[2][q] = f.z;
+        b.hist[3][q] = s_t;
+        // The parts accumulate onto zeroed outputs; `0 + x` keeps the sign of a
+        // zero exactly as they do.
+        let ft_sum = Vec3::zeros() + ft;
+        let arm = n.cross(&ft);
+        let force = ft_sum - n * fn_total;
+        let ti = Vec3::zeros() + arm * b.r_i[q];
+        let tj = Vec3::zeros() + arm * b.r_j[q];
+
+        // rolling: type A spin resistance on each particle
+        let mr = b.rolling_friction[q] * fn_total.abs();
+        b.force[0][q] = force.x;
+        b.force[1][q] = force.y;
+        b.force[2][q] = force.z;
+        b.torque_i[0][q] = ti.x;
+        b.torque_i[1][q] = ti.y;
+        b.torque_i[2][q] = ti.z;
+        b.torque_j[0][q] = tj.x;
+        b.torque_j[1][q] = tj.y;
+        b.torque_j[2][q] = tj.z;
+        b.spin_i[q] = 0.0 + mr * b.r_i[q];
+        b.spin_j[q] = 0.0 + mr * b.r_j[q];
     }
 }
 
@@ -182,8 +279,21 @@ mod tests {
             parts.push(case as u32, &g, &pairs[pair], &hist);
             let q = fused.len - 1;
             if fused.is_full() || case == 19_999 {
+                let input = fused.clone();
                 HertzMindlinTypeA.run(&ctx, &mut fused);
                 generic.run(&ctx, &mut parts);
+                // every instruction set this CPU has gives the same bits
+                for isa in Isa::available() {
+                    let mut b = input.clone();
+                    HertzMindlinTypeA::run_on(isa, &ctx, &mut b);
+                    for q in 0..b.len {
+                        assert_eq!(
+                            format!("{:?} {:?}", b.output(q), b.hist.map(|h| h[q])),
+                            format!("{:?} {:?}", fused.output(q), fused.hist.map(|h| h[q])),
+                            "{isa:?} case {case} q {q}"
+                        );
+                    }
+                }
                 for q in 0..fused.len {
                     let (a, b) = (fused.output(q), parts.output(q));
                     // Debug prints every bit that matters, the sign of a zero included
