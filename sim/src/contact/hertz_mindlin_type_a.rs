@@ -4,6 +4,7 @@
 //! whenever a model is made of exactly these three parts; the tests below hold it to the
 //! parts bit for bit, so the physics stays defined by the three part files.
 
+use super::isa::Isa;
 use super::kernel::{Block, Kernel, BLOCK};
 use super::PartContext;
 use crate::Vec3;
@@ -14,52 +15,6 @@ pub struct HertzMindlinTypeA;
 /// Below this sliding speed (m/s) the sliding direction is taken from the trial force
 /// (as in the tangential part).
 const SLIP_SPEED_EPS: f64 = 1e-12;
-
-/// The instruction sets the kernel's loop is compiled for. Each runs the same Rust
-/// arithmetic (Rust never fuses a multiply and an add unless told to, and roots and
-/// divisions are correctly rounded at any width), so all give the same bits; wider
-/// vectors take more contacts per instruction (docs/PERFORMANCE.md, round f).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    /// What the build targets (SSE2 on x86-64): two contacts per instruction.
-    Baseline,
-    /// Four.
-    Avx2,
-    /// Eight.
-    Avx512,
-}
-
-impl Isa {
-    /// The widest this CPU runs, found once per process.
-    pub fn detected() -> Isa {
-        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *ISA.get_or_init(|| Isa::available().last().copied().unwrap_or(Isa::Baseline))
-    }
-
-    /// Every level this CPU runs, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        let mut v = vec![Isa::Baseline];
-        if Isa::Avx2.supported() {
-            v.push(Isa::Avx2);
-        }
-        if Isa::Avx512.supported() {
-            v.push(Isa::Avx512);
-        }
-        v
-    }
-
-    fn supported(self) -> bool {
-        match self {
-            Isa::Baseline => true,
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::is_x86_feature_detected!("avx2"),
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-}
 
 impl HertzMindlinTypeA {
     /// Runs the block on `isa`, or on the baseline where this CPU lacks it.

@@ -10,6 +10,7 @@
 
 pub mod hertz;
 pub mod hertz_mindlin_type_a;
+pub mod isa;
 pub mod kernel;
 pub mod mindlin_no_slip;
 pub mod registry;
