@@ -5,16 +5,16 @@
 /// The instruction sets the vectorised loops are compiled for. Each runs the same Rust
 /// arithmetic (Rust never fuses a multiply and an add unless told to, and roots and
 /// divisions are correctly rounded at any width), so all give the same bits; wider
-/// vectors take more contacts per instruction (docs/PERFORMANCE.md, round f).
+/// vectors do more of a loop's iterations per instruction (docs/PERFORMANCE.md, round f).
 /// Loops are compiled for each with `#[target_feature]` and picked per call with
 /// [`Isa::detected`]; a level the CPU lacks falls back to the baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
-    /// What the build targets (SSE2 on x86-64): two contacts per instruction.
+    /// What the build targets (SSE2 on x86-64): two f64 lanes.
     Baseline,
-    /// Four.
+    /// Four f64 lanes.
     Avx2,
-    /// Eight.
+    /// Eight f64 lanes (AVX-512F).
     Avx512,
 }
 
