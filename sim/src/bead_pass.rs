@@ -12,9 +12,10 @@ use crate::contact::kernel::{Block, Geometry, Kernel, Output, BLOCK};
 use crate::contact::{PartContext, MAX_HISTORY};
 use crate::gather::{Adjacency, Worst};
 use crate::history::{History, WallCursor, WallHistory, WallKey};
-use crate::integrate;
+use crate::integrate::{self, widest};
 use crate::material::MaterialTable;
 use crate::particles::Particles;
+use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
 use crate::wall::{Shape, Wall, WallHit};
 use crate::world::Sink;
 use crate::Vec3;
@@ -71,6 +72,12 @@ pub struct Found {
 }
 
 impl Found {
+    /// With what closing the step found: (past a sink, failed the state check).
+    fn then_close(&mut self, (past, bad): (bool, bool)) {
+        self.past_sink |= past;
+        self.bad |= bad;
+    }
+
     fn then(self, b: Found) -> Found {
         Found {
             worst: self.worst.then(b.worst),
@@ -83,7 +90,7 @@ impl Found {
 /// The beads' fields the pass only reads.
 struct Fixed<'a> {
     id: &'a [u64],
-    pos: &'a [Vec3],
+    pos: Vec3sRef<'a>,
     radius: &'a [f64],
     mass: &'a [f64],
     inv_mass: &'a [f64],
@@ -93,10 +100,10 @@ struct Fixed<'a> {
 
 /// The beads' fields the pass writes, for one chunk.
 struct Moving<'a> {
-    vel: &'a mut [Vec3],
-    omega: &'a mut [Vec3],
-    force: &'a mut [Vec3],
-    torque: &'a mut [Vec3],
+    vel: Vec3sMut<'a>,
+    omega: Vec3sMut<'a>,
+    force: Vec3sMut<'a>,
+    torque: Vec3sMut<'a>,
     spin: &'a mut [f64],
 }
 
@@ -125,7 +132,7 @@ pub fn run<K: Kernel>(
     } = p;
     let fixed = Fixed {
         id,
-        pos,
+        pos: pos.view(),
         radius,
         mass,
         inv_mass,
@@ -141,10 +148,10 @@ pub fn run<K: Kernel>(
     let chunks = n.div_ceil(len).max(1);
     let found = if chunks == 1 {
         let m = Moving {
-            vel,
-            omega,
-            force,
-            torque,
+            vel: vel.view_mut(),
+            omega: omega.view_mut(),
+            force: force.view_mut(),
+            torque: torque.view_mut(),
             spin: spin_resist,
         };
         chunk(inp, &fixed, 0, m, &mut scratch[0])
@@ -198,7 +205,7 @@ pub fn body_allowance(skin: f64) -> f64 {
 /// skin + allowance can never skip a wall a bead touches. Skipping walls that cannot be
 /// touched changes no result.
 pub fn near_walls(
-    pos: &[Vec3],
+    pos: &Vec3s,
     radius: &[f64],
     walls: &[Wall],
     bodies: &[(Vec3, Vec3)],
@@ -206,7 +213,7 @@ pub fn near_walls(
     out: &mut Vec<u32>,
 ) {
     out.clear();
-    out.extend(pos.iter().zip(radius).map(|(&x, &r)| {
+    out.extend(pos.iter().zip(radius).map(|(x, &r)| {
         let mut m = 0u32;
         for (wi, wall) in walls.iter().enumerate().take(32) {
             let (disp, _) = bodies[wall.body];
@@ -234,8 +241,12 @@ fn flush<K: Kernel>(
     for q in 0..b.len.min(BLOCK) {
         b.history_into(q, &mut sc_data[b.slot[q] as usize]);
         let li = b.i[q] as usize - first;
-        m.force[li] += Vec3::new(b.force[0][q], b.force[1][q], b.force[2][q]);
-        m.torque[li] += Vec3::new(b.torque_i[0][q], b.torque_i[1][q], b.torque_i[2][q]);
+        m.force
+            .add(li, Vec3::new(b.force[0][q], b.force[1][q], b.force[2][q]));
+        m.torque.add(
+            li,
+            Vec3::new(b.torque_i[0][q], b.torque_i[1][q], b.torque_i[2][q]),
+        );
         m.spin[li] += b.spin_i[q];
     }
     b.len = 0;
@@ -284,12 +295,12 @@ fn chunk<K: Kernel>(
                     }
                 }
             }
-            m.force[li] = f;
-            m.torque[li] = t;
+            m.force.set(li, f);
+            m.torque.set(li, t);
             m.spin[li] = s;
         }
-        let (x, r) = (b.pos[i], b.radius[i]);
-        let (v, w) = (m.vel[li], m.omega[li]);
+        let (x, r) = (b.pos.get(i), b.radius[i]);
+        let (v, w) = (m.vel.get(li), m.omega.get(li));
         let mut near = inp.near[i] & valid;
         let far = inp.walls.len() > 32;
         let mut wi = 0usize;
@@ -339,30 +350,100 @@ fn chunk<K: Kernel>(
     }
     flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
 
-    for li in 0..count {
-        let i = first + li;
-        let (mut f, t, s) = (m.force[li], m.torque[li], m.spin[li]);
-        f += inp.gravity * b.mass[i];
+    found.then_close(close_widest(
+        crate::contact::isa::Isa::detected(),
+        Closing {
+            gravity: inp.gravity,
+            sinks: inp.sinks,
+            bodies: inp.bodies,
+            kick: inp.kick,
+        },
+        b,
+        first,
+        &mut m,
+    ));
+    found
+}
 
-        let (x, r) = (b.pos[i], b.radius[i]);
-        for sink in inp.sinks {
-            let local = x - inp.bodies[sink.body].0;
-            if local.dot(&sink.axis) > sink.beyond + r {
-                found.past_sink = true;
-            }
+/// What closing the step reads besides the beads.
+#[derive(Clone, Copy)]
+struct Closing<'a> {
+    gravity: Vec3,
+    sinks: &'a [Sink],
+    bodies: &'a [(Vec3, Vec3)],
+    kick: Option<(f64, f64)>,
+}
+
+widest! {
+    /// [`close`] on `isa`.
+    fn close_widest(
+        inp: Closing<'_>,
+        b: &Fixed<'_>,
+        first: usize,
+        m: &mut Moving<'_>,
+    ) -> (bool, bool) = close
+}
+
+/// Closes the step for beads `first..first + m.spin.len()`, whose forces are complete:
+/// adds gravity, notes beads past a sink, gives the second half kick and the state check
+/// ([`integrate::kick_all`]). Loops over all the chunk's beads at once, so that they
+/// vectorise; each bead gets the same operations as one at a time. Returns whether a
+/// bead is past a sink and whether one failed the check.
+#[inline(always)]
+fn close(inp: Closing<'_>, b: &Fixed<'_>, first: usize, m: &mut Moving<'_>) -> (bool, bool) {
+    let mut found = (false, false);
+    let n = m.spin.len();
+    let (mass, radius) = (&b.mass[first..first + n], &b.radius[first..first + n]);
+    let (px, py, pz) = (
+        &b.pos.x[first..first + n],
+        &b.pos.y[first..first + n],
+        &b.pos.z[first..first + n],
+    );
+    {
+        let g = inp.gravity;
+        let (fx, fy, fz) = (
+            &mut m.force.x[..n],
+            &mut m.force.y[..n],
+            &mut m.force.z[..n],
+        );
+        for i in 0..n {
+            fx[i] += g.x * mass[i];
+            fy[i] += g.y * mass[i];
+            fz[i] += g.z * mass[i];
         }
-        if let Some((h, lim2)) = inp.kick {
-            let (mut v, mut w) = (m.vel[li], m.omega[li]);
-            integrate::kick_one(&mut v, &mut w, f, t, s, h, b.inv_mass[i], b.inv_inertia[i]);
-            m.vel[li] = v;
-            m.omega[li] = w;
-            if !integrate::sane(x, v, w, lim2) {
-                found.bad = true;
-            }
-        }
-        m.force[li] = f;
-        m.torque[li] = t;
-        m.spin[li] = s;
     }
+    for sink in inp.sinks {
+        let (d, a) = (inp.bodies[sink.body].0, sink.axis);
+        let mut past = false;
+        for i in 0..n {
+            // Vec3::dot's sum, in its order
+            let along = ((px[i] - d.x) * a.x + (py[i] - d.y) * a.y) + (pz[i] - d.z) * a.z;
+            past |= along > sink.beyond + radius[i];
+        }
+        found.0 |= past;
+    }
+    let Some((h, lim2)) = inp.kick else {
+        return found;
+    };
+    let mut k = integrate::Kick {
+        vel: m.vel.reborrow(),
+        omega: m.omega.reborrow(),
+        force: m.force.reborrow(),
+        torque: m.torque.reborrow(),
+        spin: m.spin,
+        inv_mass: &b.inv_mass[first..first + n],
+        inv_inertia: &b.inv_inertia[first..first + n],
+    };
+    integrate::kick_all::<false>(&mut k, h);
+    let (vx, vy, vz) = (&m.vel.x[..n], &m.vel.y[..n], &m.vel.z[..n]);
+    let (wx, wy, wz) = (&m.omega.x[..n], &m.omega.y[..n], &m.omega.z[..n]);
+    let mut bad = false;
+    for i in 0..n {
+        // integrate::sane, term by term
+        let v2 = (vx[i] * vx[i] + vy[i] * vy[i]) + vz[i] * vz[i];
+        let sum = px[i] + py[i] + pz[i] + wx[i] + wy[i] + wz[i];
+        bad |= !(v2 <= lim2 && sum.is_finite());
+    }
+    found.1 |= bad;
     found
 }

@@ -11,7 +11,7 @@ use crate::contact::PartContext;
 use crate::history::{History, PairHistory};
 use crate::material::{MaterialId, MaterialTable};
 use crate::particles::Particles;
-use crate::Vec3;
+use crate::soa::{Vec3sMut, Vec3sRef};
 use rayon::prelude::*;
 
 /// Default pairs per parallel chunk. Results do not depend on it.
@@ -94,9 +94,9 @@ impl Adjacency {
 /// What the pair stage reads.
 pub struct PairInputs<'a> {
     pub id: &'a [u64],
-    pub pos: &'a [Vec3],
-    pub vel: &'a [Vec3],
-    pub omega: &'a [Vec3],
+    pub pos: Vec3sRef<'a>,
+    pub vel: Vec3sRef<'a>,
+    pub omega: Vec3sRef<'a>,
     pub radius: &'a [f64],
     pub mass: &'a [f64],
     pub material: &'a [MaterialId],
@@ -109,8 +109,8 @@ pub struct PairInputs<'a> {
 /// caller), in list order: the same sums, bit for bit, as the bead pass forms from
 /// [`Adjacency`] when the stage runs in chunks.
 pub struct Sums<'a> {
-    pub force: &'a mut [Vec3],
-    pub torque: &'a mut [Vec3],
+    pub force: Vec3sMut<'a>,
+    pub torque: Vec3sMut<'a>,
     pub spin: &'a mut [f64],
 }
 
@@ -138,9 +138,9 @@ impl<'a> PairInputs<'a> {
         (
             PairInputs {
                 id,
-                pos,
-                vel,
-                omega,
+                pos: pos.view(),
+                vel: vel.view(),
+                omega: omega.view(),
                 radius,
                 mass,
                 material,
@@ -149,8 +149,8 @@ impl<'a> PairInputs<'a> {
                 pairs,
             },
             Sums {
-                force,
-                torque,
+                force: force.view_mut(),
+                torque: torque.view_mut(),
                 spin: spin_resist,
             },
         )
@@ -240,10 +240,10 @@ fn flush<K: Kernel>(
         match out {
             Target::Sums(s) => {
                 let (i, j) = (b.i[q] as usize, b.j[q] as usize);
-                s.force[i] += o.force;
-                s.force[j] -= o.force;
-                s.torque[i] += o.torque_i;
-                s.torque[j] += o.torque_j;
+                s.force.add(i, o.force);
+                s.force.sub(j, o.force);
+                s.torque.add(i, o.torque_i);
+                s.torque.add(j, o.torque_j);
                 s.spin[i] += o.spin_i;
                 s.spin[j] += o.spin_j;
             }
@@ -272,14 +272,15 @@ fn pair_chunk<K: Kernel>(
     block.len = 0;
     for (k, &[i, j]) in pairs.iter().enumerate() {
         let (iu, ju) = (i as usize, j as usize);
-        let d = p.pos[ju] - p.pos[iu];
+        let d = p.pos.get(ju) - p.pos.get(iu);
         let (ri, rj) = (p.radius[iu], p.radius[ju]);
         let rs = ri + rj;
         let dist2 = d.norm_squared();
         if dist2 < rs * rs && dist2 > 0.0 {
             let dist = dist2.sqrt();
             let n = d * (1.0 / dist);
-            let vrel = p.vel[iu] - p.vel[ju] + (p.omega[iu] * ri + p.omega[ju] * rj).cross(&n);
+            let vrel = p.vel.get(iu) - p.vel.get(ju)
+                + (p.omega.get(iu) * ri + p.omega.get(ju) * rj).cross(&n);
             let overlap = rs - dist;
             let (mi, mj) = (p.mass[iu], p.mass[ju]);
             let pair = inp.materials.pair_index(p.material[iu], p.material[ju]);

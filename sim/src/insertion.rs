@@ -117,7 +117,7 @@ impl Inserter {
         let reach = Vec3::repeat(r + particles.radius.iter().cloned().fold(r, f64::max));
         let (blo, bhi) = (s.region_lo - reach, s.region_hi + reach);
         for i in 0..particles.len() {
-            let p = particles.pos[i];
+            let p = particles.pos.get(i);
             if (0..3).all(|k| p[k] >= blo[k] && p[k] <= bhi[k]) {
                 self.near.push((p, particles.radius[i]));
             }
@@ -150,7 +150,7 @@ impl Inserter {
                     );
                     let k = particles.len() - 1;
                     // the first half kick sees gravity, as a settled force would give
-                    particles.force[k] = gravity * particles.mass[k];
+                    particles.force.set(k, gravity * particles.mass[k]);
                     self.near.push((p, r));
                     placed += 1;
                     continue 'each;
@@ -195,7 +195,7 @@ mod tests {
         assert_eq!(ins.run(0.01, &mut p, 2468.0, Vec3::zeros(), &mut id), 15);
         for i in 0..p.len() {
             for j in i + 1..p.len() {
-                assert!((p.pos[i] - p.pos[j]).norm() >= 0.5e-3);
+                assert!((p.pos.get(i) - p.pos.get(j)).norm() >= 0.5e-3);
             }
         }
     }

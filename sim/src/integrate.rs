@@ -3,12 +3,14 @@
 //! the kicks, after the other torques, and capped so that it stops a spin without ever
 //! reversing it.
 
+use crate::contact::isa::Isa;
 use crate::particles::Particles;
+use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
 use crate::Vec3;
 
 /// omega after a half kick of h with torque t and spin resistance m, for inverse inertia
-/// inv_i.
-#[inline]
+/// inv_i: the definition [`kick_all`] is held to.
+#[cfg(test)]
 fn kick_spin(omega: Vec3, torque: Vec3, resist: f64, h_inv_i: f64) -> Vec3 {
     let w = omega + torque * h_inv_i;
     let stop = resist * h_inv_i;
@@ -23,10 +25,11 @@ fn kick_spin(omega: Vec3, torque: Vec3, resist: f64, h_inv_i: f64) -> Vec3 {
     }
 }
 
-/// Half kick over h of one particle: v += F h/m, omega by torque and spin resistance.
-#[inline(always)]
+/// Half kick over h of one particle: v += F h/m, omega by torque and spin resistance; the
+/// definition [`kick_all`] is held to.
+#[cfg(test)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn kick_one(
+fn kick_one(
     v: &mut Vec3,
     w: &mut Vec3,
     force: Vec3,
@@ -40,30 +43,211 @@ pub(crate) fn kick_one(
     *w = kick_spin(*w, torque, resist, h * inv_inertia);
 }
 
-/// Half kick of particle i over h.
-#[inline(always)]
-fn kick(p: &mut Particles, i: usize, h: f64) {
-    let (mut v, mut w) = (p.vel[i], p.omega[i]);
-    kick_one(
-        &mut v,
-        &mut w,
-        p.force[i],
-        p.torque[i],
-        p.spin_resist[i],
-        h,
-        p.inv_mass[i],
-        p.inv_inertia[i],
-    );
-    p.vel[i] = v;
-    p.omega[i] = w;
-}
-
 /// Whether a particle's state is finite and not faster than sqrt(lim2).
 #[inline(always)]
 pub(crate) fn sane(x: Vec3, v: Vec3, w: Vec3, lim2: f64) -> bool {
     // NaN fails every comparison, so the speed test catches a NaN velocity; a NaN or
     // infinity anywhere in position or spin makes their sum non-finite.
     v.norm_squared() <= lim2 && (x.x + x.y + x.z + w.x + w.y + w.z).is_finite()
+}
+
+/// The beads' fields a half kick works on, for one chunk (index 0 is the chunk's first
+/// bead).
+pub(crate) struct Kick<'a> {
+    pub vel: Vec3sMut<'a>,
+    pub omega: Vec3sMut<'a>,
+    pub force: Vec3sMut<'a>,
+    pub torque: Vec3sMut<'a>,
+    pub spin: &'a mut [f64],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+}
+
+/// A half kick of h of every bead of `k`: [`kick_one`] for each, as loops over all the
+/// beads. The first two are branch-free and vectorise: v += F h/m and omega += T h/I.
+/// The third caps the spin of the beads a resistance acts on as [`kick_spin`] does. Each
+/// bead gets the same operations in the same order as from [`kick_one`], so the same
+/// bits. With `ZERO` each loop also zeroes the force, torque and resistance it has read,
+/// for the next evaluation.
+#[inline(always)]
+pub(crate) fn kick_all<const ZERO: bool>(k: &mut Kick<'_>, h: f64) {
+    let n = k.spin.len();
+    kick3::<ZERO>(&mut k.vel, &mut k.force, &k.inv_mass[..n], h);
+    kick3::<ZERO>(&mut k.omega, &mut k.torque, &k.inv_inertia[..n], h);
+    let (wx, wy, wz) = (
+        &mut k.omega.x[..n],
+        &mut k.omega.y[..n],
+        &mut k.omega.z[..n],
+    );
+    let ii = &k.inv_inertia[..n];
+    let spin = &mut k.spin[..n];
+    for i in 0..n {
+        let stop = spin[i] * (h * ii[i]);
+        if ZERO {
+            spin[i] = 0.0;
+        }
+        if resists(stop) {
+            let w = cap_spin(Vec3::new(wx[i], wy[i], wz[i]), stop);
+            wx[i] = w.x;
+            wy[i] = w.y;
+            wz[i] = w.z;
+        }
+    }
+}
+
+/// u += g (h inv) for each of `inv.len()` beads (and g zeroed with `ZERO`): the
+/// translational or rotational part of [`kick_one`].
+#[inline(always)]
+fn kick3<const ZERO: bool>(u: &mut Vec3sMut<'_>, g: &mut Vec3sMut<'_>, inv: &[f64], h: f64) {
+    let n = inv.len();
+    let (ux, uy, uz) = (&mut u.x[..n], &mut u.y[..n], &mut u.z[..n]);
+    let (gx, gy, gz) = (&mut g.x[..n], &mut g.y[..n], &mut g.z[..n]);
+    for i in 0..n {
+        let a = h * inv[i];
+        ux[i] += gx[i] * a;
+        uy[i] += gy[i] * a;
+        uz[i] += gz[i] * a;
+        if ZERO {
+            (gx[i], gy[i], gz[i]) = (0.0, 0.0, 0.0);
+        }
+    }
+}
+
+/// Whether a resistance acts, as [`kick_spin`] decides it: everything but `stop <= 0`
+/// (a NaN included, which then spreads to the spin for the state check to catch).
+#[inline(always)]
+fn resists(stop: f64) -> bool {
+    stop > 0.0 || stop.is_nan()
+}
+
+/// The spin cap of [`kick_spin`] for one bead with a resistance `stop` > 0. The loops
+/// calling it are vectorised with it (the root and the division taken for every lane
+/// and the result kept where a resistance acts): measured faster than a scalar loop that
+/// takes them only for the beads in contact, since with rolling friction many are.
+#[inline(always)]
+fn cap_spin(w: Vec3, stop: f64) -> Vec3 {
+    let s = w.norm();
+    if s <= stop {
+        Vec3::zeros()
+    } else {
+        w * (1.0 - stop / s)
+    }
+}
+
+/// Defines `$name(isa, ...)`, which runs the `#[inline(always)]` function `$body`
+/// compiled for instruction set `isa` (callers pass [`Isa::detected`]; a level the CPU
+/// lacks runs the baseline), so that the loops it inlines are vectorised at that width;
+/// the same bits at every width (see [`Isa`]).
+///
+/// [`Isa`]: crate::contact::isa::Isa
+/// [`Isa::detected`]: crate::contact::isa::Isa::detected
+macro_rules! widest {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $body:path) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name(isa: $crate::contact::isa::Isa, $($arg: $ty),*) -> $ret {
+            /// The body compiled for AVX-512F; unsafe only because it must not run on
+            /// a CPU without it.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            #[allow(unsafe_code, clippy::too_many_arguments)]
+            unsafe fn avx512($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            /// The body compiled for AVX2; unsafe only because it must not run on a
+            /// CPU without it.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(unsafe_code, clippy::too_many_arguments)]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            match isa {
+                $crate::contact::isa::Isa::Avx512 if isa.supported() => {
+                    // SAFETY: the CPU has AVX-512F, checked by `supported` just above.
+                    #[allow(unsafe_code)]
+                    return unsafe { avx512($($arg),*) };
+                }
+                $crate::contact::isa::Isa::Avx2 if isa.supported() => {
+                    // SAFETY: the CPU has AVX2, checked by `supported` just above.
+                    #[allow(unsafe_code)]
+                    return unsafe { avx2($($arg),*) };
+                }
+                _ => {}
+            }
+            let _ = isa;
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use widest;
+
+widest! {
+    /// [`kick_all`] (forces kept) on `isa`.
+    pub(crate) fn kick_all_on(k: &mut Kick<'_>, h: f64) -> () = kick_all::<false>
+}
+
+widest! {
+    /// [`first_half_chunk`] on `isa`.
+    fn first_half_widest(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool = first_half_chunk
+}
+
+/// One chunk of beads for the first half (index 0 is the chunk's first bead):
+/// `ref_pos` the list's reference positions, or none for no list check.
+struct FirstHalf<'a> {
+    pos: Vec3sMut<'a>,
+    vel: Vec3sMut<'a>,
+    omega: Vec3sMut<'a>,
+    force: Vec3sMut<'a>,
+    torque: Vec3sMut<'a>,
+    spin: &'a mut [f64],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    ref_pos: Option<Vec3sRef<'a>>,
+}
+
+/// One chunk's first half: kick, drift, zeroing and list check.
+#[inline(always)]
+fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool {
+    let FirstHalf {
+        pos,
+        vel,
+        omega,
+        force,
+        torque,
+        spin,
+        inv_mass,
+        inv_inertia,
+        ref_pos,
+    } = b;
+    let n = spin.len();
+    let mut k = Kick {
+        vel,
+        omega,
+        force,
+        torque,
+        spin,
+        inv_mass,
+        inv_inertia,
+    };
+    kick_all::<true>(&mut k, 0.5 * dt);
+    let (vx, vy, vz) = (&k.vel.x[..n], &k.vel.y[..n], &k.vel.z[..n]);
+    let (xx, xy, xz) = (&mut pos.x[..n], &mut pos.y[..n], &mut pos.z[..n]);
+    for i in 0..n {
+        xx[i] += vx[i] * dt;
+        xy[i] += vy[i] * dt;
+        xz[i] += vz[i] * dt;
+    }
+    let mut moved = false;
+    if let Some(r) = ref_pos {
+        let (rx, ry, rz) = (&r.x[..n], &r.y[..n], &r.z[..n]);
+        for i in 0..n {
+            let (dx, dy, dz) = (xx[i] - rx[i], xy[i] - ry[i], xz[i] - rz[i]);
+            moved |= (dx * dx + dy * dy) + dz * dz > lim2;
+        }
+    }
+    moved
 }
 
 /// First half with the neighbour-list check fused in: kicks and drifts every particle,
@@ -74,7 +258,7 @@ pub(crate) fn sane(x: Vec3, v: Vec3, w: Vec3, lim2: f64) -> bool {
 pub fn first_half_moved(
     p: &mut Particles,
     dt: f64,
-    ref_pos: &[Vec3],
+    ref_pos: &Vec3s,
     lim2: f64,
     chunks: usize,
 ) -> bool {
@@ -91,43 +275,20 @@ pub fn first_half_moved(
     } = p;
     let n = pos.len();
     let check = ref_pos.len() == n;
-    let h = 0.5 * dt;
-    let run = |first: usize,
-               pos: &mut [Vec3],
-               vel: &mut [Vec3],
-               omega: &mut [Vec3],
-               force: &mut [Vec3],
-               torque: &mut [Vec3],
-               spin: &mut [f64]| {
-        let mut moved = false;
-        for li in 0..pos.len() {
-            let i = first + li;
-            let (mut v, mut w) = (vel[li], omega[li]);
-            kick_one(
-                &mut v,
-                &mut w,
-                force[li],
-                torque[li],
-                spin[li],
-                h,
-                inv_mass[i],
-                inv_inertia[i],
-            );
-            force[li] = Vec3::zeros();
-            torque[li] = Vec3::zeros();
-            spin[li] = 0.0;
-            vel[li] = v;
-            omega[li] = w;
-            pos[li] += v * dt;
-            if check && (pos[li] - ref_pos[i]).norm_squared() > lim2 {
-                moved = true;
-            }
-        }
-        moved
-    };
     let chunks = chunks.clamp(1, n.max(1));
     if chunks == 1 {
-        return run(0, pos, vel, omega, force, torque, spin_resist);
+        let b = FirstHalf {
+            pos: pos.view_mut(),
+            vel: vel.view_mut(),
+            omega: omega.view_mut(),
+            force: force.view_mut(),
+            torque: torque.view_mut(),
+            spin: spin_resist,
+            inv_mass,
+            inv_inertia,
+            ref_pos: check.then(|| ref_pos.view()),
+        };
+        return first_half_widest(Isa::detected(), b, dt, lim2);
     }
     use rayon::prelude::*;
     let len = n.div_ceil(chunks).max(1);
@@ -139,7 +300,19 @@ pub fn first_half_moved(
         .zip(spin_resist.par_chunks_mut(len))
         .enumerate()
         .map(|(c, (((((pos, vel), omega), force), torque), spin))| {
-            run(c * len, pos, vel, omega, force, torque, spin)
+            let (a, m) = (c * len, spin.len());
+            let b = FirstHalf {
+                pos,
+                vel,
+                omega,
+                force,
+                torque,
+                spin,
+                inv_mass: &inv_mass[a..a + m],
+                inv_inertia: &inv_inertia[a..a + m],
+                ref_pos: check.then(|| ref_pos.view().range(a, m)),
+            };
+            first_half_widest(Isa::detected(), b, dt, lim2)
         })
         .reduce(|| false, |a, b| a || b)
 }
@@ -149,19 +322,161 @@ pub fn first_half_moved(
 pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> {
     let h = 0.5 * dt;
     let lim2 = max_speed * max_speed;
-    let mut bad = None;
-    for i in 0..p.len() {
-        kick(p, i, h);
-        if !sane(p.pos[i], p.vel[i], p.omega[i], lim2) && bad.is_none() {
-            bad = Some(i);
-        }
-    }
-    bad
+    let mut k = Kick {
+        vel: p.vel.view_mut(),
+        omega: p.omega.view_mut(),
+        force: p.force.view_mut(),
+        torque: p.torque.view_mut(),
+        spin: &mut p.spin_resist,
+        inv_mass: &p.inv_mass,
+        inv_inertia: &p.inv_inertia,
+    };
+    kick_all_on(Isa::detected(), &mut k, h);
+    (0..p.len()).find(|&i| !sane(p.pos.get(i), p.vel.get(i), p.omega.get(i), lim2))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Beads whose spins cover every way of the cap: no resistance, one that stops the
+    /// spin, one that slows it, and a NaN one; with random forces and torques.
+    fn beads(n: usize, seed: u64) -> (Vec<[f64; 17]>, Vec<f64>) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let mut out = Vec::new();
+        let mut stop_scale = Vec::new();
+        for k in 0..n {
+            let mut b = [0.0; 17];
+            for c in b.iter_mut() {
+                *c = rng.gen_range(-1.0..1.0);
+            }
+            // inverse mass and inertia positive, spin resistance by case
+            b[15] = rng.gen_range(0.5..2.0);
+            b[16] = rng.gen_range(0.5..2.0);
+            b[14] = match k % 5 {
+                0 => 0.0,
+                1 => 1e3,
+                2 => rng.gen_range(0.0..0.1),
+                3 => f64::NAN,
+                _ => -0.0,
+            };
+            out.push(b);
+            stop_scale.push(b[14]);
+        }
+        (out, stop_scale)
+    }
+
+    /// Fields of a bead row: x 0-2, v 3-5, w 6-8, f 9-11... kept as in `beads`.
+    fn split(rows: &[[f64; 17]]) -> [Vec3s; 6] {
+        let col = |o: usize| -> Vec3s {
+            rows.iter()
+                .map(|r| Vec3::new(r[o], r[o + 1], r[o + 2]))
+                .collect()
+        };
+        // x, v, w, f, t, reference positions (f's components reused, shifted)
+        let refs: Vec3s = rows
+            .iter()
+            .map(|r| Vec3::new(r[0], r[1], r[2]) + Vec3::new(r[9], r[10], r[11]) * 1e-3)
+            .collect();
+        [col(0), col(3), col(6), col(9), col(12), refs]
+    }
+
+    fn bits(v: &Vec3s) -> Vec<u64> {
+        v.iter()
+            .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+            .collect()
+    }
+
+    #[test]
+    fn kick_all_is_kick_one_bit_for_bit_at_every_width() {
+        let (rows, _) = beads(203, 1);
+        let h = 0.37;
+        let [_, v0, w0, f, t, _] = split(&rows);
+        let spin: Vec<f64> = rows.iter().map(|r| r[14]).collect();
+        let im: Vec<f64> = rows.iter().map(|r| r[15]).collect();
+        let ii: Vec<f64> = rows.iter().map(|r| r[16]).collect();
+        let (mut ve, mut we) = (Vec3s::new(), Vec3s::new());
+        for i in 0..rows.len() {
+            let (mut v, mut w) = (v0.get(i), w0.get(i));
+            kick_one(&mut v, &mut w, f.get(i), t.get(i), spin[i], h, im[i], ii[i]);
+            ve.push(v);
+            we.push(w);
+        }
+        for isa in Isa::available() {
+            let (mut v, mut w) = (v0.clone(), w0.clone());
+            let (mut f, mut t, mut spin) = (f.clone(), t.clone(), spin.clone());
+            let mut k = Kick {
+                vel: v.view_mut(),
+                omega: w.view_mut(),
+                force: f.view_mut(),
+                torque: t.view_mut(),
+                spin: &mut spin,
+                inv_mass: &im,
+                inv_inertia: &ii,
+            };
+            kick_all_on(isa, &mut k, h);
+            assert_eq!(bits(&v), bits(&ve), "{isa:?} velocity");
+            assert_eq!(bits(&w), bits(&we), "{isa:?} spin");
+        }
+    }
+
+    #[test]
+    fn first_half_is_kick_drift_and_check_bit_for_bit_at_every_width() {
+        let (rows, _) = beads(157, 2);
+        let dt = 0.01;
+        let [x0, v0, w0, f0, t0, refs] = split(&rows);
+        let spin0: Vec<f64> = rows.iter().map(|r| r[14]).collect();
+        let im: Vec<f64> = rows.iter().map(|r| r[15]).collect();
+        let ii: Vec<f64> = rows.iter().map(|r| r[16]).collect();
+        let (mut xe, mut ve, mut we) = (Vec3s::new(), Vec3s::new(), Vec3s::new());
+        let mut worst: f64 = 0.0;
+        for i in 0..rows.len() {
+            let (mut v, mut w) = (v0.get(i), w0.get(i));
+            kick_one(
+                &mut v,
+                &mut w,
+                f0.get(i),
+                t0.get(i),
+                spin0[i],
+                0.5 * dt,
+                im[i],
+                ii[i],
+            );
+            let mut x = x0.get(i);
+            x += v * dt;
+            worst = worst.max((x - refs.get(i)).norm_squared());
+            xe.push(x);
+            ve.push(v);
+            we.push(w);
+        }
+        // one limit just below the largest move, one just above
+        for (lim2, moved) in [(worst * 0.999, true), (worst * 1.001, false)] {
+            for isa in Isa::available() {
+                let (mut x, mut v, mut w) = (x0.clone(), v0.clone(), w0.clone());
+                let (mut f, mut t, mut spin) = (f0.clone(), t0.clone(), spin0.clone());
+                let b = FirstHalf {
+                    pos: x.view_mut(),
+                    vel: v.view_mut(),
+                    omega: w.view_mut(),
+                    force: f.view_mut(),
+                    torque: t.view_mut(),
+                    spin: &mut spin,
+                    inv_mass: &im,
+                    inv_inertia: &ii,
+                    ref_pos: Some(refs.view()),
+                };
+                let m = first_half_widest(isa, b, dt, lim2);
+                assert_eq!(m, moved, "{isa:?} list check");
+                assert_eq!(bits(&x), bits(&xe), "{isa:?} position");
+                assert_eq!(bits(&v), bits(&ve), "{isa:?} velocity");
+                assert_eq!(bits(&w), bits(&we), "{isa:?} spin");
+                assert_eq!(f, Vec3s::zeros(rows.len()), "{isa:?} force zeroed");
+                assert_eq!(t, Vec3s::zeros(rows.len()));
+                assert!(spin.iter().all(|&s| s == 0.0));
+            }
+        }
+    }
 
     #[test]
     fn resistance_stops_but_never_reverses() {

@@ -24,6 +24,7 @@ pub mod pipeline;
 pub mod reorder;
 pub mod sanity;
 pub mod simulation;
+pub mod soa;
 pub mod timestep;
 pub mod wall;
 pub mod world;

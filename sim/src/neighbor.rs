@@ -5,6 +5,7 @@
 //! Pairs are kept sorted by (i, j), i < j: the order contact forces are summed in then
 //! depends only on the particle order, never on when the list was rebuilt or on threads.
 
+use crate::soa::Vec3s;
 use crate::Vec3;
 
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
@@ -13,7 +14,7 @@ pub struct NeighborList {
     pub pairs: Vec<[u32; 2]>,
     /// Number of builds so far.
     pub builds: u64,
-    ref_pos: Vec<Vec3>,
+    ref_pos: Vec3s,
     forced: bool,
     #[serde(skip)]
     cell_of: Vec<u32>,
@@ -43,7 +44,7 @@ impl NeighborList {
     }
 
     /// Positions at the last build.
-    pub fn ref_pos(&self) -> &[Vec3] {
+    pub fn ref_pos(&self) -> &Vec3s {
         &self.ref_pos
     }
 
@@ -58,22 +59,21 @@ impl NeighborList {
     }
 
     /// Whether some particle has moved more than skin/2 since the last build.
-    pub fn needs_rebuild(&self, pos: &[Vec3]) -> bool {
+    pub fn needs_rebuild(&self, pos: &Vec3s) -> bool {
         if self.forced || pos.len() != self.ref_pos.len() {
             return true;
         }
         let lim2 = self.move_limit2();
         pos.iter()
-            .zip(&self.ref_pos)
+            .zip(self.ref_pos.iter())
             .any(|(p, q)| (p - q).norm_squared() > lim2)
     }
 
     /// Rebuilds the pair list.
-    pub fn build(&mut self, pos: &[Vec3], radius: &[f64]) {
+    pub fn build(&mut self, pos: &Vec3s, radius: &[f64]) {
         self.builds += 1;
         self.forced = false;
-        self.ref_pos.clear();
-        self.ref_pos.extend_from_slice(pos);
+        self.ref_pos.copy_from(pos);
         self.pairs.clear();
         let n = pos.len();
         if n < 2 {
@@ -82,9 +82,9 @@ impl NeighborList {
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
         let mut lo = Vec3::repeat(f64::INFINITY);
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for p in pos {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
+        for p in pos.iter() {
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
         }
         let ext = hi - lo;
         let mut cell = 2.0 * rmax + self.skin;
@@ -108,8 +108,8 @@ impl NeighborList {
         self.cell_of.clear();
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
-        for p in pos {
-            let c = coord(p);
+        for p in pos.iter() {
+            let c = coord(&p);
             let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
             self.cell_of.push(id as u32);
             self.cell_start[id + 1] += 1;
@@ -125,8 +125,8 @@ impl NeighborList {
             fill[c as usize] += 1;
         }
         for i in 0..n {
-            let c = coord(&pos[i]);
-            let pi = pos[i];
+            let pi = pos.get(i);
+            let c = coord(&pi);
             let ri = radius[i] + self.skin;
             self.row.clear();
             for dz in -1i64..=1 {
@@ -151,7 +151,7 @@ impl NeighborList {
                                 continue;
                             }
                             let cut = ri + radius[j as usize];
-                            if (pos[j as usize] - pi).norm_squared() < cut * cut {
+                            if (pos.get(j as usize) - pi).norm_squared() < cut * cut {
                                 self.row.push(j);
                             }
                         }
@@ -192,7 +192,7 @@ mod tests {
         }
         let radius = vec![0.25e-3; pos.len()];
         let mut nl = NeighborList::new(0.1e-3);
-        nl.build(&pos, &radius);
+        nl.build(&Vec3s::from(&pos[..]), &radius);
         let mut brute = Vec::new();
         for i in 0..pos.len() {
             for j in i + 1..pos.len() {
@@ -202,9 +202,9 @@ mod tests {
             }
         }
         assert_eq!(nl.pairs, brute);
-        assert!(!nl.needs_rebuild(&pos));
+        assert!(!nl.needs_rebuild(&Vec3s::from(&pos[..])));
         let mut moved = pos.clone();
         moved[7].x += 0.051e-3;
-        assert!(nl.needs_rebuild(&moved));
+        assert!(nl.needs_rebuild(&Vec3s::from(&moved[..])));
     }
 }

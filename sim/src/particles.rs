@@ -2,6 +2,7 @@
 //! fields it needs.
 
 use crate::material::MaterialId;
+use crate::soa::Vec3s;
 use crate::Vec3;
 
 /// All particles of a simulation. Index `i` addresses the same particle in every array;
@@ -9,13 +10,13 @@ use crate::Vec3;
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub id: Vec<u64>,
-    pub pos: Vec<Vec3>,
-    pub vel: Vec<Vec3>,
-    pub omega: Vec<Vec3>,
+    pub pos: Vec3s,
+    pub vel: Vec3s,
+    pub omega: Vec3s,
     /// Total force of the last evaluation (contacts plus body forces).
-    pub force: Vec<Vec3>,
+    pub force: Vec3s,
     /// Total torque of the last evaluation, without the rolling resistance.
-    pub torque: Vec<Vec3>,
+    pub torque: Vec3s,
     /// Magnitude of the torque resisting the particle's own spin (N m); applied by the
     /// integrator so that it can stop a spin but never reverse it.
     pub spin_resist: Vec<f64>,
@@ -75,11 +76,11 @@ impl Particles {
                 map[i] = k as u32;
                 if k != i {
                     self.id[k] = self.id[i];
-                    self.pos[k] = self.pos[i];
-                    self.vel[k] = self.vel[i];
-                    self.omega[k] = self.omega[i];
-                    self.force[k] = self.force[i];
-                    self.torque[k] = self.torque[i];
+                    self.pos.copy_within(i, k);
+                    self.vel.copy_within(i, k);
+                    self.omega.copy_within(i, k);
+                    self.force.copy_within(i, k);
+                    self.torque.copy_within(i, k);
                     self.spin_resist[k] = self.spin_resist[i];
                     self.radius[k] = self.radius[i];
                     self.mass[k] = self.mass[i];
@@ -113,11 +114,15 @@ impl Particles {
             *v = moved;
         }
         apply(&mut self.id, order);
-        apply(&mut self.pos, order);
-        apply(&mut self.vel, order);
-        apply(&mut self.omega, order);
-        apply(&mut self.force, order);
-        apply(&mut self.torque, order);
+        for v in [
+            &mut self.pos,
+            &mut self.vel,
+            &mut self.omega,
+            &mut self.force,
+            &mut self.torque,
+        ] {
+            *v = v.permuted(order);
+        }
         apply(&mut self.spin_resist, order);
         apply(&mut self.radius, order);
         apply(&mut self.mass, order);
@@ -130,8 +135,8 @@ impl Particles {
     pub fn kinetic_energy(&self) -> f64 {
         let mut e = 0.0;
         for i in 0..self.len() {
-            e += 0.5 * self.mass[i] * self.vel[i].norm_squared()
-                + 0.5 / self.inv_inertia[i] * self.omega[i].norm_squared();
+            e += 0.5 * self.mass[i] * self.vel.get(i).norm_squared()
+                + 0.5 / self.inv_inertia[i] * self.omega.get(i).norm_squared();
         }
         e
     }
@@ -165,7 +170,7 @@ mod tests {
         let map = p.retain_mask(&[false, true, false, true, false]);
         assert_eq!(p.id, vec![0, 2, 4]);
         assert_eq!(map, vec![0, u32::MAX, 1, u32::MAX, 2]);
-        assert_eq!(p.pos[2].x, 4.0);
+        assert_eq!(p.pos.get(2).x, 4.0);
         // solid sphere: m = rho 4/3 pi r^3, I = 2/5 m r^2
         assert!((p.mass[0] - 4.0 / 3.0 * std::f64::consts::PI).abs() < 1e-12);
         assert!((1.0 / p.inv_inertia[0] - 0.4 * p.mass[0]).abs() < 1e-12);

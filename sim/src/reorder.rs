@@ -10,16 +10,12 @@
 //! forces are summed in, so results differ from an unsorted run in the last bits; that is
 //! why it can be switched off ([`crate::SimulationBuilder::spatial_sort`]).
 
+use crate::soa::Vec3s;
 use crate::Vec3;
 
 /// Fills `order` with the old index of each new position: beads sorted by the cell of
 /// side `cell` they are in. Returns whether that is not already the present order.
-pub fn spatial_order(
-    pos: &[Vec3],
-    cell: f64,
-    order: &mut Vec<u32>,
-    scratch: &mut Vec<u32>,
-) -> bool {
+pub fn spatial_order(pos: &Vec3s, cell: f64, order: &mut Vec<u32>, scratch: &mut Vec<u32>) -> bool {
     order.clear();
     let n = pos.len();
     if n < 2 || !(cell > 0.0 && cell.is_finite()) {
@@ -28,9 +24,9 @@ pub fn spatial_order(
     }
     let mut lo = Vec3::repeat(f64::INFINITY);
     let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for p in pos {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
+    for p in pos.iter() {
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
     }
     // Bounded so that beads flung far apart cannot ask for a huge table.
     let ext = hi - lo;
@@ -55,8 +51,8 @@ pub fn spatial_order(
     let ncell = dims[0] * dims[1] * dims[2];
     scratch.clear();
     scratch.resize(ncell + 1, 0);
-    for p in pos {
-        scratch[key(p) + 1] += 1;
+    for p in pos.iter() {
+        scratch[key(&p) + 1] += 1;
     }
     for k in 0..ncell {
         scratch[k + 1] += scratch[k];
@@ -64,7 +60,7 @@ pub fn spatial_order(
     order.resize(n, 0);
     let mut changed = false;
     for (i, p) in pos.iter().enumerate() {
-        let slot = &mut scratch[key(p)];
+        let slot = &mut scratch[key(&p)];
         order[*slot as usize] = i as u32;
         changed |= *slot as usize != i;
         *slot += 1;
@@ -95,13 +91,23 @@ mod tests {
             Vec3::new(1.5, 0.0, 0.0), // x 1
         ];
         let (mut order, mut scratch, mut map) = (Vec::new(), Vec::new(), Vec::new());
-        assert!(spatial_order(&pos, 1.0, &mut order, &mut scratch));
+        assert!(spatial_order(
+            &Vec3s::from(&pos[..]),
+            1.0,
+            &mut order,
+            &mut scratch
+        ));
         assert_eq!(order, vec![2, 3, 1, 4, 0]);
         inverse(&order, &mut map);
         assert_eq!(map, vec![4, 2, 0, 1, 3]);
         // sorted beads give the identity, and say so
         let sorted: Vec<Vec3> = order.iter().map(|&o| pos[o as usize]).collect();
-        assert!(!spatial_order(&sorted, 1.0, &mut order, &mut scratch));
+        assert!(!spatial_order(
+            &Vec3s::from(&sorted[..]),
+            1.0,
+            &mut order,
+            &mut scratch
+        ));
         assert_eq!(order, vec![0, 1, 2, 3, 4]);
     }
 
@@ -113,7 +119,7 @@ mod tests {
             Vec3::new(1.0, 0.0, 0.0),
         ];
         let (mut order, mut scratch) = (Vec::new(), Vec::new());
-        spatial_order(&pos, 1e-3, &mut order, &mut scratch);
+        spatial_order(&Vec3s::from(&pos[..]), 1e-3, &mut order, &mut scratch);
         assert!(scratch.len() <= 8_000_001);
         let mut seen = order.clone();
         seen.sort_unstable();

@@ -26,9 +26,9 @@ impl Default for Limits {
 pub fn check_state(world: &World, limits: &Limits, rayleigh_fraction: f64) -> Result<(), SimError> {
     let p = &world.particles;
     for i in 0..p.len() {
-        let finite = p.pos[i].iter().all(|c| c.is_finite())
-            && p.vel[i].iter().all(|c| c.is_finite())
-            && p.omega[i].iter().all(|c| c.is_finite());
+        let finite = p.pos.get(i).iter().all(|c| c.is_finite())
+            && p.vel.get(i).iter().all(|c| c.is_finite())
+            && p.omega.get(i).iter().all(|c| c.is_finite());
         if !finite {
             return Err(SimError::Unstable {
                 step: world.step,
@@ -42,7 +42,7 @@ pub fn check_state(world: &World, limits: &Limits, rayleigh_fraction: f64) -> Re
                 ),
             });
         }
-        let speed = p.vel[i].norm();
+        let speed = p.vel.get(i).norm();
         if speed > limits.max_speed {
             return Err(SimError::Unstable {
                 step: world.step,

@@ -533,7 +533,7 @@ impl Simulation {
             let mut remove: Option<Vec<bool>> = None;
             for i in 0..p.len() {
                 for (k, s) in w.sinks.iter().enumerate() {
-                    let local = p.pos[i] - w.bodies[s.body].disp;
+                    let local = p.pos.get(i) - w.bodies[s.body].disp;
                     if local.dot(&s.axis) > s.beyond + p.radius[i] {
                         remove.get_or_insert_with(|| vec![false; p.len()])[i] = true;
                         w.removed.push(Removal {

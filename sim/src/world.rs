@@ -70,7 +70,7 @@ impl World {
     pub fn potential_energy(&self) -> f64 {
         let p = &self.particles;
         (0..p.len())
-            .map(|i| -p.mass[i] * self.gravity.dot(&p.pos[i]))
+            .map(|i| -p.mass[i] * self.gravity.dot(&p.pos.get(i)))
             .sum()
     }
 }

@@ -65,7 +65,7 @@ fn state_bits(sim: &Simulation) -> Vec<u64> {
     let p = &sim.world().particles;
     let mut bits: Vec<u64> = p.id.clone();
     for i in 0..p.len() {
-        for v in [p.pos[i], p.vel[i], p.omega[i], p.force[i]] {
+        for v in [p.pos.get(i), p.vel.get(i), p.omega.get(i), p.force.get(i)] {
             bits.extend(v.iter().map(|c| c.to_bits()));
         }
     }
@@ -86,7 +86,7 @@ fn short_cuts_change_no_bit() {
     // and the comparison can fail: the two differ once a bead is nudged
     let mut nudged = trough_case_with(1, 7, false);
     nudged.run_steps(steps - 100).expect("stable");
-    nudged.world_mut().particles.vel[0].x += 1e-9;
+    nudged.world_mut().particles.vel.x[0] += 1e-9;
     nudged.run_steps(100).expect("stable");
     assert_ne!(state_bits(&fast), state_bits(&nudged));
 }

@@ -16,14 +16,14 @@ fn total_energy(sim: &sim::Simulation, half: f64) -> f64 {
     let mut e = p.kinetic_energy();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
-            let d = 2.0 * R - (p.pos[j] - p.pos[i]).norm();
+            let d = 2.0 * R - (p.pos.get(j) - p.pos.get(i)).norm();
             if d > 0.0 {
                 e += 8.0 / 15.0 * pp.e_star * (0.5 * R).sqrt() * d.powf(2.5);
             }
         }
         for k in 0..3 {
             for s in [-1.0, 1.0] {
-                let d = R - (half - s * p.pos[i][k]);
+                let d = R - (half - s * p.pos.get(i)[k]);
                 if d > 0.0 {
                     e += 8.0 / 15.0 * pw.e_star * R.sqrt() * d.powf(2.5);
                 }

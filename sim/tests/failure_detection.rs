@@ -26,7 +26,7 @@ fn two_beads(gap: f64) -> sim::Simulation {
 fn non_finite_state_names_particle_step_and_cause() {
     let mut sim = two_beads(1e-4);
     sim.run_steps(3).expect("fine so far");
-    sim.world_mut().particles.vel[1].y = f64::NAN;
+    sim.world_mut().particles.vel.y[1] = f64::NAN;
     let err = sim.step().expect_err("NaN must stop the run");
     match &err {
         SimError::Unstable { step, particle, .. } => {
@@ -45,7 +45,7 @@ fn non_finite_state_names_particle_step_and_cause() {
 #[test]
 fn exploding_speed_and_deep_overlap_are_caught() {
     let mut sim = two_beads(1e-4);
-    sim.world_mut().particles.vel[0].x = 1e3;
+    sim.world_mut().particles.vel.x[0] = 1e3;
     let msg = sim.step().expect_err("too fast").to_string();
     assert!(msg.contains("particle 0") && msg.contains("m/s"), "{msg}");
 

@@ -35,19 +35,19 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     let t_roll = 2.0 * v0 / (7.0 * mu * G);
     // while sliding: v = v0 - mu g t (tolerance 1 % of v0)
     sim.run_until(0.5 * t_roll).expect("stable");
-    let v = sim.world().particles.vel[0].x;
+    let v = sim.world().particles.vel.x[0];
     assert!(
         (v - (v0 - mu * G * 0.5 * t_roll)).abs() < 0.01 * v0,
         "sliding v {v}"
     );
     // at t = 2 v0 / (7 mu g): v = 5/7 v0 (tolerance 1 %)
     sim.run_until(t_roll).expect("stable");
-    let v = sim.world().particles.vel[0].x;
+    let v = sim.world().particles.vel.x[0];
     assert!((v - 5.0 / 7.0 * v0).abs() < 0.01 * v0, "v at t_roll {v}");
     // and it stays there, rolling: v = omega R (tolerance 1 %)
     sim.run_until(3.0 * t_roll).expect("stable");
     let p = &sim.world().particles;
-    let (v, w) = (p.vel[0].x, p.omega[0].y);
+    let (v, w) = (p.vel.x[0], p.omega.y[0]);
     assert!((v - 5.0 / 7.0 * v0).abs() < 0.01 * v0, "rolling v {v}");
     assert!(
         (w * R - v).abs() < 0.01 * v,
@@ -70,7 +70,7 @@ fn rolling_sphere_decelerates_at_five_sevenths_mu_r_g() {
     for k in 1..=20 {
         sim.run_until(0.02 * k as f64).expect("stable");
         t.push(sim.world().time);
-        v.push(sim.world().particles.vel[0].x);
+        v.push(sim.world().particles.vel.x[0]);
     }
     let a = -slope(&t, &v);
     let want = 5.0 / 7.0 * mu_r * G;
@@ -81,14 +81,14 @@ fn rolling_sphere_decelerates_at_five_sevenths_mu_r_g() {
     let mut min_v = f64::MAX;
     while sim.world().time < 1.3 * t_stop {
         sim.step().expect("stable");
-        min_v = min_v.min(sim.world().particles.vel[0].x);
+        min_v = min_v.min(sim.world().particles.vel.x[0]);
     }
     let p = &sim.world().particles;
     assert!(min_v > -1e-4, "rolled back: {min_v}");
     assert!(
-        p.vel[0].x.abs() < 1e-4 && p.omega[0].y.abs() * R < 1e-4,
+        p.vel.x[0].abs() < 1e-4 && p.omega.y[0].abs() * R < 1e-4,
         "still moving {:?}",
-        p.vel[0]
+        p.vel.get(0)
     );
 }
 
@@ -107,8 +107,8 @@ fn sphere_on_incline_holds_below_mu_r_and_rolls_above() {
     sim.run_until(0.3).expect("stable");
     let p = &sim.world().particles;
     // stays put: less than 0.1 % of R in 0.3 s
-    assert!(p.pos[0].x.abs() < 1e-3 * R, "crept {:e} m", p.pos[0].x);
-    assert!(p.vel[0].norm() < 1e-5);
+    assert!(p.pos.x[0].abs() < 1e-3 * R, "crept {:e} m", p.pos.x[0]);
+    assert!(p.vel.get(0).norm() < 1e-5);
 
     // above: 2 theta_c rolls down at (5/7) g (sin - mu_r cos), tolerance 2 %
     let theta = 2.0 * theta_c;
@@ -117,7 +117,7 @@ fn sphere_on_incline_holds_below_mu_r_and_rolls_above() {
     for k in 1..=20 {
         sim.run_until(0.01 * k as f64).expect("stable");
         t.push(sim.world().time);
-        v.push(sim.world().particles.vel[0].x);
+        v.push(sim.world().particles.vel.x[0]);
     }
     let a = -slope(&t, &v);
     let want = 5.0 / 7.0 * G * (theta.sin() - mu_r * theta.cos());

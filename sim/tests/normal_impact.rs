@@ -19,7 +19,7 @@ fn wall_impact(e: f64, v0: f64, dt_fraction: f64) -> (f64, f64, f64) {
     ));
     b.time_step(TimeStep::RayleighFraction(dt_fraction));
     let sim = b.build().expect("valid set-up");
-    measure(sim, |w| R - w.particles.pos[0].z, |w| w.particles.vel[0].z)
+    measure(sim, |w| R - w.particles.pos.z[0], |w| w.particles.vel.z[0])
 }
 
 /// Two equal spheres head on, each at v0/2 (relative speed v0).
@@ -42,8 +42,8 @@ fn pair_impact(e: f64, v0: f64, dt_fraction: f64) -> (f64, f64, f64) {
     let sim = b.build().expect("valid set-up");
     measure(
         sim,
-        |w| 2.0 * R - (w.particles.pos[1].x - w.particles.pos[0].x),
-        |w| w.particles.vel[1].x - w.particles.vel[0].x,
+        |w| 2.0 * R - (w.particles.pos.x[1] - w.particles.pos.x[0]),
+        |w| w.particles.vel.x[1] - w.particles.vel.x[0],
     )
 }
 

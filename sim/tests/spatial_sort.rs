@@ -65,10 +65,16 @@ fn by_id(sim: &Simulation) -> Vec<(u64, Vec<u64>)> {
     let p = &sim.world().particles;
     let mut out: Vec<(u64, Vec<u64>)> = (0..p.len())
         .map(|i| {
-            let bits = [p.pos[i], p.vel[i], p.omega[i], p.force[i], p.torque[i]]
-                .iter()
-                .flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
-                .collect();
+            let bits = [
+                p.pos.get(i),
+                p.vel.get(i),
+                p.omega.get(i),
+                p.force.get(i),
+                p.torque.get(i),
+            ]
+            .iter()
+            .flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .collect();
             (p.id[i], bits)
         })
         .collect();
@@ -105,7 +111,7 @@ fn renumbering_keeps_every_bit_of_a_loaded_contact() {
     let p = &plain.world().particles;
     assert_eq!(p.id[..2], [0, 1], "the plain run keeps insertion order");
     assert!(
-        p.vel[0].norm() < 1e-3 && p.vel[1].norm() < 1e-3,
+        p.vel.get(0).norm() < 1e-3 && p.vel.get(1).norm() < 1e-3,
         "the contact sticks"
     );
 }

@@ -110,19 +110,19 @@ impl Recorder {
             let range = self.set_range.map(|r| [r[0] * 1e-3, r[1] * 1e-3]);
             self.set = Some(
                 (0..p.len())
-                    .filter(|&i| range.is_none_or(|r| p.pos[i].x >= r[0] && p.pos[i].x <= r[1]))
+                    .filter(|&i| range.is_none_or(|r| p.pos.x[i] >= r[0] && p.pos.x[i] <= r[1]))
                     .map(|i| p.id[i])
                     .collect(),
             );
         }
         let (mut vx, mut set_vx, mut set_fx, mut set_n) = (0.0, 0.0, 0.0, 0usize);
         for i in 0..p.len() {
-            vx += p.vel[i].x;
+            vx += p.vel.x[i];
             if self.set.as_ref().is_some_and(|s| s.contains(&p.id[i])) {
                 set_n += 1;
-                set_vx += p.vel[i].x;
+                set_vx += p.vel.x[i];
                 // eq. 12: F_x is what the trough and other beads exert, without gravity
-                set_fx += p.force[i].x - p.mass[i] * sc.gravity.x;
+                set_fx += p.force.x[i] - p.mass[i] * sc.gravity.x;
             }
         }
         let n = p.len().max(1) as f64;

@@ -46,7 +46,8 @@ impl BodyForce for AirDrag {
     fn apply(&self, _time: f64, p: &mut Particles) {
         let k = 3.0 * std::f64::consts::PI * self.viscosity;
         for i in 0..p.len() {
-            p.force[i] -= p.vel[i] * (k * 2.0 * p.radius[i]);
+            let d = p.vel.get(i) * (k * 2.0 * p.radius[i]);
+            p.force.sub(i, d);
         }
     }
 }
@@ -88,7 +89,7 @@ mod tests {
         sim.run_until(0.05).expect("stable");
         let p = &sim.world().particles;
         let vt = p.mass[0] * 9.81 / (3.0 * std::f64::consts::PI * 0.05 * 0.5e-3);
-        let v = -p.vel[0].z;
+        let v = -p.vel.z[0];
         assert!((v - vt).abs() / vt < 5e-3, "{v} vs {vt}");
     }
 
