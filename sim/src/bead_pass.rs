@@ -260,9 +260,26 @@ fn chunk<K: Kernel>(
     inp: &BeadInputs<'_, K>,
     b: &Fixed<'_>,
     first: usize,
-    mut m: Moving<'_>,
+    m: Moving<'_>,
     sc: &mut ChunkScratch,
 ) -> Found {
+    // every view cut to one length, so that each index is checked once
+    let count = m.spin.len();
+    let Moving {
+        mut vel,
+        mut omega,
+        mut force,
+        mut torque,
+        spin,
+    } = m;
+    let mut m = Moving {
+        vel: vel.cut(count),
+        omega: omega.cut(count),
+        force: force.cut(count),
+        torque: torque.cut(count),
+        spin: &mut spin[..count],
+    };
+    let bpos = b.pos.cut(b.radius.len());
     sc.keys.clear();
     sc.data.clear();
     let mut found = Found::default();
@@ -273,7 +290,6 @@ fn chunk<K: Kernel>(
     block.stride = inp.old_walls.stride.min(MAX_HISTORY);
     block.len = 0;
     let params = inp.ctx.pairs;
-    let count = m.vel.len();
     let nw = inp.walls.len();
     let valid = if nw >= 32 { u32::MAX } else { (1u32 << nw) - 1 };
     for li in 0..count {
@@ -299,7 +315,7 @@ fn chunk<K: Kernel>(
             m.torque.set(li, t);
             m.spin[li] = s;
         }
-        let (x, r) = (b.pos.get(i), b.radius[i]);
+        let (x, r) = (bpos.get(i), b.radius[i]);
         let (v, w) = (m.vel.get(li), m.omega.get(li));
         let mut near = inp.near[i] & valid;
         let far = inp.walls.len() > 32;

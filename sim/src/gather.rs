@@ -234,22 +234,31 @@ fn flush<K: Kernel>(
     out: &mut Target<'_, '_>,
 ) {
     kernel.run(ctx, b);
-    for q in 0..b.len {
-        let k = b.slot[q] as usize;
-        let o = b.output(q);
-        match out {
-            Target::Sums(s) => {
+    match out {
+        Target::Sums(s) => {
+            // cut to one length, so that each index is checked once
+            let n = s.spin.len();
+            let (mut force, mut torque) = (s.force.cut(n), s.torque.cut(n));
+            let spin = &mut s.spin[..n];
+            for q in 0..b.len {
+                let o = b.output(q);
                 let (i, j) = (b.i[q] as usize, b.j[q] as usize);
-                s.force.add(i, o.force);
-                s.force.sub(j, o.force);
-                s.torque.add(i, o.torque_i);
-                s.torque.add(j, o.torque_j);
-                s.spin[i] += o.spin_i;
-                s.spin[j] += o.spin_j;
+                force.add(i, o.force);
+                force.sub(j, o.force);
+                torque.add(i, o.torque_i);
+                torque.add(j, o.torque_j);
+                spin[i] += o.spin_i;
+                spin[j] += o.spin_j;
+                b.history_into(q, &mut data[b.slot[q] as usize]);
             }
-            Target::Slots(slots) => slots[k] = o,
         }
-        b.history_into(q, &mut data[k]);
+        Target::Slots(slots) => {
+            for q in 0..b.len {
+                let k = b.slot[q] as usize;
+                slots[k] = b.output(q);
+                b.history_into(q, &mut data[k]);
+            }
+        }
     }
     b.len = 0;
 }
@@ -265,25 +274,29 @@ fn pair_chunk<K: Kernel>(
     mut out: Target<'_, '_>,
     block: &mut Block,
 ) -> Worst {
-    let p = inp;
+    // every per-bead array cut to one length, so that each index is checked once
+    let nb = inp.radius.len();
+    let (pos, vel, omega) = (inp.pos.cut(nb), inp.vel.cut(nb), inp.omega.cut(nb));
+    let (radius, mass) = (&inp.radius[..nb], &inp.mass[..nb]);
+    let (material, id) = (&inp.material[..nb], &inp.id[..nb]);
     let params = inp.ctx.pairs;
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
     block.len = 0;
     for (k, &[i, j]) in pairs.iter().enumerate() {
         let (iu, ju) = (i as usize, j as usize);
-        let d = p.pos.get(ju) - p.pos.get(iu);
-        let (ri, rj) = (p.radius[iu], p.radius[ju]);
+        let d = pos.get(ju) - pos.get(iu);
+        let (ri, rj) = (radius[iu], radius[ju]);
         let rs = ri + rj;
         let dist2 = d.norm_squared();
         if dist2 < rs * rs && dist2 > 0.0 {
             let dist = dist2.sqrt();
             let n = d * (1.0 / dist);
-            let vrel = p.vel.get(iu) - p.vel.get(ju)
-                + (p.omega.get(iu) * ri + p.omega.get(ju) * rj).cross(&n);
+            let vrel =
+                vel.get(iu) - vel.get(ju) + (omega.get(iu) * ri + omega.get(ju) * rj).cross(&n);
             let overlap = rs - dist;
-            let (mi, mj) = (p.mass[iu], p.mass[ju]);
-            let pair = inp.materials.pair_index(p.material[iu], p.material[ju]);
+            let (mi, mj) = (mass[iu], mass[ju]);
+            let pair = inp.materials.pair_index(material[iu], material[ju]);
             let g = Geometry::new(
                 i,
                 j,
@@ -299,7 +312,7 @@ fn pair_chunk<K: Kernel>(
             );
             block.push(k as u32, &g, &params[pair as usize], &data[k]);
             touching[k] = true;
-            worst.see(overlap, ri.min(rj), p.id[iu]);
+            worst.see(overlap, ri.min(rj), id[iu]);
             if block.is_full() {
                 flush(kernel, &inp.ctx, block, data, &mut out);
             }

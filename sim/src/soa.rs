@@ -199,7 +199,16 @@ impl<'a> Vec3sRef<'a> {
         Vec3::new(self.x[i], self.y[i], self.z[i])
     }
 
+    /// The first `n` vectors. A loop that takes its views cut to one `n` lets the
+    /// compiler see that the three arrays are as long, so an index is checked once for
+    /// all three components instead of three times.
+    #[inline(always)]
+    pub fn cut(&self, n: usize) -> Vec3sRef<'a> {
+        self.range(0, n)
+    }
+
     /// The `len` vectors from `from` on.
+    #[inline(always)]
     pub fn range(&self, from: usize, len: usize) -> Vec3sRef<'a> {
         Vec3sRef {
             x: &self.x[from..from + len],
@@ -252,6 +261,16 @@ impl<'a> Vec3sMut<'a> {
         self.x[i] -= v.x;
         self.y[i] -= v.y;
         self.z[i] -= v.z;
+    }
+
+    /// The first `n` vectors, writable, for a shorter time (see [`Vec3sRef::cut`]).
+    #[inline(always)]
+    pub fn cut(&mut self, n: usize) -> Vec3sMut<'_> {
+        Vec3sMut {
+            x: &mut self.x[..n],
+            y: &mut self.y[..n],
+            z: &mut self.z[..n],
+        }
     }
 
     /// The same vectors, writable, for a shorter time.
