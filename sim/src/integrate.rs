@@ -63,10 +63,10 @@ pub(crate) struct Kick<'a> {
     pub inv_inertia: &'a [f64],
 }
 
-/// A half kick of h of every bead of `k`: [`kick_one`] for each, as loops over all the
+/// A half kick of h of every bead of `k`: `kick_one` for each, as loops over all the
 /// beads. The first two are branch-free and vectorise: v += F h/m and omega += T h/I.
-/// The third caps the spin of the beads a resistance acts on as [`kick_spin`] does. Each
-/// bead gets the same operations in the same order as from [`kick_one`], so the same
+/// The third caps the spin of the beads a resistance acts on as `kick_spin` does. Each
+/// bead gets the same operations in the same order as from `kick_one`, so the same
 /// bits. With `ZERO` each loop also zeroes the force, torque and resistance it has read,
 /// for the next evaluation.
 #[inline(always)]
@@ -96,7 +96,7 @@ pub(crate) fn kick_all<const ZERO: bool>(k: &mut Kick<'_>, h: f64) {
 }
 
 /// u += g (h inv) for each of `inv.len()` beads (and g zeroed with `ZERO`): the
-/// translational or rotational part of [`kick_one`].
+/// translational or rotational part of `kick_one`.
 #[inline(always)]
 fn kick3<const ZERO: bool>(u: &mut Vec3sMut<'_>, g: &mut Vec3sMut<'_>, inv: &[f64], h: f64) {
     let n = inv.len();
@@ -113,14 +113,14 @@ fn kick3<const ZERO: bool>(u: &mut Vec3sMut<'_>, g: &mut Vec3sMut<'_>, inv: &[f6
     }
 }
 
-/// Whether a resistance acts, as [`kick_spin`] decides it: everything but `stop <= 0`
+/// Whether a resistance acts, as `kick_spin` decides it: everything but `stop <= 0`
 /// (a NaN included, which then spreads to the spin for the state check to catch).
 #[inline(always)]
 fn resists(stop: f64) -> bool {
     stop > 0.0 || stop.is_nan()
 }
 
-/// The spin cap of [`kick_spin`] for one bead with a resistance `stop` > 0. The loops
+/// The spin cap of `kick_spin` for one bead with a resistance `stop` > 0. The loops
 /// calling it are vectorised with it (the root and the division taken for every lane
 /// and the result kept where a resistance acts): measured faster than a scalar loop that
 /// takes them only for the beads in contact, since with rolling friction many are.
