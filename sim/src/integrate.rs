@@ -339,47 +339,65 @@ pub fn second_half(p: &mut Particles, dt: f64, max_speed: f64) -> Option<usize> 
 mod tests {
     use super::*;
 
-    /// Beads whose spins cover every way of the cap: no resistance, one that stops the
-    /// spin, one that slows it, and a NaN one; with random forces and torques.
-    fn beads(n: usize, seed: u64) -> (Vec<[f64; 17]>, Vec<f64>) {
+    /// Random beads whose spins cover every way of the cap: no resistance, one that stops
+    /// the spin, one that slows it, a NaN one and a negative zero; reference positions
+    /// a little off the positions.
+    struct Case {
+        x: Vec3s,
+        v: Vec3s,
+        w: Vec3s,
+        f: Vec3s,
+        t: Vec3s,
+        refs: Vec3s,
+        spin: Vec<f64>,
+        im: Vec<f64>,
+        ii: Vec<f64>,
+    }
+
+    fn case(n: usize, seed: u64) -> Case {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-        let mut out = Vec::new();
-        let mut stop_scale = Vec::new();
-        for k in 0..n {
-            let mut b = [0.0; 17];
-            for c in b.iter_mut() {
-                *c = rng.gen_range(-1.0..1.0);
-            }
-            // inverse mass and inertia positive, spin resistance by case
-            b[15] = rng.gen_range(0.5..2.0);
-            b[16] = rng.gen_range(0.5..2.0);
-            b[14] = match k % 5 {
+        let vec3 = |rng: &mut rand_pcg::Pcg64| -> Vec3s {
+            (0..n)
+                .map(|_| {
+                    Vec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                    )
+                })
+                .collect()
+        };
+        let (x, v, w, f, t) = (
+            vec3(&mut rng),
+            vec3(&mut rng),
+            vec3(&mut rng),
+            vec3(&mut rng),
+            vec3(&mut rng),
+        );
+        let refs = x.iter().zip(f.iter()).map(|(x, f)| x + f * 1e-3).collect();
+        let spin = (0..n)
+            .map(|k| match k % 5 {
                 0 => 0.0,
                 1 => 1e3,
                 2 => rng.gen_range(0.0..0.1),
                 3 => f64::NAN,
                 _ => -0.0,
-            };
-            out.push(b);
-            stop_scale.push(b[14]);
-        }
-        (out, stop_scale)
-    }
-
-    /// Fields of a bead row: x 0-2, v 3-5, w 6-8, f 9-11... kept as in `beads`.
-    fn split(rows: &[[f64; 17]]) -> [Vec3s; 6] {
-        let col = |o: usize| -> Vec3s {
-            rows.iter()
-                .map(|r| Vec3::new(r[o], r[o + 1], r[o + 2]))
-                .collect()
-        };
-        // x, v, w, f, t, reference positions (f's components reused, shifted)
-        let refs: Vec3s = rows
-            .iter()
-            .map(|r| Vec3::new(r[0], r[1], r[2]) + Vec3::new(r[9], r[10], r[11]) * 1e-3)
+            })
             .collect();
-        [col(0), col(3), col(6), col(9), col(12), refs]
+        let im = (0..n).map(|_| rng.gen_range(0.5..2.0)).collect();
+        let ii = (0..n).map(|_| rng.gen_range(0.5..2.0)).collect();
+        Case {
+            x,
+            v,
+            w,
+            f,
+            t,
+            refs,
+            spin,
+            im,
+            ii,
+        }
     }
 
     fn bits(v: &Vec3s) -> Vec<u64> {
@@ -390,14 +408,19 @@ mod tests {
 
     #[test]
     fn kick_all_is_kick_one_bit_for_bit_at_every_width() {
-        let (rows, _) = beads(203, 1);
+        let Case {
+            v: v0,
+            w: w0,
+            f,
+            t,
+            spin,
+            im,
+            ii,
+            ..
+        } = case(203, 1);
         let h = 0.37;
-        let [_, v0, w0, f, t, _] = split(&rows);
-        let spin: Vec<f64> = rows.iter().map(|r| r[14]).collect();
-        let im: Vec<f64> = rows.iter().map(|r| r[15]).collect();
-        let ii: Vec<f64> = rows.iter().map(|r| r[16]).collect();
         let (mut ve, mut we) = (Vec3s::new(), Vec3s::new());
-        for i in 0..rows.len() {
+        for i in 0..im.len() {
             let (mut v, mut w) = (v0.get(i), w0.get(i));
             kick_one(&mut v, &mut w, f.get(i), t.get(i), spin[i], h, im[i], ii[i]);
             ve.push(v);
@@ -423,15 +446,21 @@ mod tests {
 
     #[test]
     fn first_half_is_kick_drift_and_check_bit_for_bit_at_every_width() {
-        let (rows, _) = beads(157, 2);
+        let Case {
+            x: x0,
+            v: v0,
+            w: w0,
+            f: f0,
+            t: t0,
+            refs,
+            spin: spin0,
+            im,
+            ii,
+        } = case(157, 2);
         let dt = 0.01;
-        let [x0, v0, w0, f0, t0, refs] = split(&rows);
-        let spin0: Vec<f64> = rows.iter().map(|r| r[14]).collect();
-        let im: Vec<f64> = rows.iter().map(|r| r[15]).collect();
-        let ii: Vec<f64> = rows.iter().map(|r| r[16]).collect();
         let (mut xe, mut ve, mut we) = (Vec3s::new(), Vec3s::new(), Vec3s::new());
         let mut worst: f64 = 0.0;
-        for i in 0..rows.len() {
+        for i in 0..im.len() {
             let (mut v, mut w) = (v0.get(i), w0.get(i));
             kick_one(
                 &mut v,
@@ -471,8 +500,8 @@ mod tests {
                 assert_eq!(bits(&x), bits(&xe), "{isa:?} position");
                 assert_eq!(bits(&v), bits(&ve), "{isa:?} velocity");
                 assert_eq!(bits(&w), bits(&we), "{isa:?} spin");
-                assert_eq!(f, Vec3s::zeros(rows.len()), "{isa:?} force zeroed");
-                assert_eq!(t, Vec3s::zeros(rows.len()));
+                assert_eq!(f, Vec3s::zeros(im.len()), "{isa:?} force zeroed");
+                assert_eq!(t, Vec3s::zeros(im.len()));
                 assert!(spin.iter().all(|&s| s == 0.0));
             }
         }

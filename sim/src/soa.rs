@@ -30,11 +30,11 @@ impl Vec3s {
     }
 
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.view().len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.view().is_empty()
     }
 
     #[inline(always)]
