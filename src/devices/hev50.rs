@@ -5,8 +5,8 @@
 
 use std::time::{Duration, Instant};
 
-use tokio_modbus::client::{Context, Reader, Writer};
-use tokio_modbus::Slave;
+use tokio_modbus::client::{Client, Context};
+use tokio_modbus::{Request, Response, Slave};
 
 use super::port::{self, Backoff};
 use super::regmap::{RegisterMap, Table};
@@ -109,21 +109,19 @@ impl Hev50 {
                 "port not open",
             ));
         };
+        // Through `call`, so that the reply is checked here against the request:
+        // tokio-modbus's `read_*`/`write_single_register` only debug-assert the count and
+        // the echo (a panic in a debug build when a stale reply arrives after a corrupted
+        // frame, nothing at all in release).
+        let request = match *op {
+            Op::Read(Table::Holding, addr, n) => Request::ReadHoldingRegisters(addr, n),
+            Op::Read(Table::Input, addr, n) => Request::ReadInputRegisters(addr, n),
+            Op::Write(addr, v) => Request::WriteSingleRegister(addr, v),
+        };
         let fut = async {
-            match op {
-                Op::Read(Table::Holding, addr, n) => ctx
-                    .read_holding_registers(*addr, *n)
-                    .await
-                    .map(|r| r.map(Reply::Words)),
-                Op::Read(Table::Input, addr, n) => ctx
-                    .read_input_registers(*addr, *n)
-                    .await
-                    .map(|r| r.map(Reply::Words)),
-                Op::Write(addr, v) => ctx
-                    .write_single_register(*addr, *v)
-                    .await
-                    .map(|r| r.map(|()| Reply::Done)),
-            }
+            ctx.call(request)
+                .await
+                .map(|r| r.map(|rsp| reply_to(op, rsp)))
         };
         let result = match tokio::time::timeout(timeout, fut).await {
             Err(_) => Err(DeviceError::timeout(DEV, what, timeout)),
@@ -137,6 +135,11 @@ impl Hev50 {
                 ErrorKind::DeviceFault,
                 DEV,
                 format!("{what}: the box answered with Modbus exception {code:?}"),
+            )),
+            Ok(Ok(Ok(Reply::Unexpected(m)))) => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("{what}: {m}"),
             )),
             Ok(Ok(Ok(reply))) => T::from_reply(reply, what),
         };
@@ -185,14 +188,34 @@ impl Hev50 {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
 enum Op {
     Read(Table, u16, u16),
     Write(u16, u16),
 }
 
+/// What a reply means for the request `op`.
+fn reply_to(op: &Op, rsp: Response) -> Reply {
+    match (*op, rsp) {
+        (Op::Read(Table::Holding, _, n), Response::ReadHoldingRegisters(w))
+        | (Op::Read(Table::Input, _, n), Response::ReadInputRegisters(w))
+            if w.len() == usize::from(n) =>
+        {
+            Reply::Words(w)
+        }
+        (Op::Write(addr, v), Response::WriteSingleRegister(a, w)) if (a, w) == (addr, v) => {
+            Reply::Done
+        }
+        (op, other) => Reply::Unexpected(format!("the reply to {op:?} was {other:?}")),
+    }
+}
+
 enum Reply {
     Words(Vec<u16>),
     Done,
+    /// A well-formed reply that does not answer the request (e.g. a late reply to an
+    /// earlier one): a protocol error, so the link is reopened and the request retried.
+    Unexpected(String),
 }
 
 trait FromReply: Sized {
@@ -203,7 +226,7 @@ impl FromReply for Vec<u16> {
     fn from_reply(r: Reply, what: &str) -> Result<Self, DeviceError> {
         match r {
             Reply::Words(w) => Ok(w),
-            Reply::Done => Err(DeviceError::new(
+            Reply::Done | Reply::Unexpected(_) => Err(DeviceError::new(
                 ErrorKind::Protocol,
                 DEV,
                 format!("{what}: no data"),
@@ -341,5 +364,33 @@ impl Exciter for Hev50 {
             self.state = Lifecycle::Connected;
         }
         stop.and(zero)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reply_that_does_not_answer_the_request_is_not_taken() {
+        // the echo of the write asked for, and a late echo of an earlier write
+        let ok = reply_to(&Op::Write(3, 280), Response::WriteSingleRegister(3, 280));
+        assert!(matches!(ok, Reply::Done));
+        let stale = reply_to(&Op::Write(3, 280), Response::WriteSingleRegister(3, 260));
+        assert!(matches!(stale, Reply::Unexpected(ref m) if m.contains("260")));
+        // a read answered with the wrong count, or by the other table
+        let read = Op::Read(Table::Holding, 7, 2);
+        assert!(matches!(
+            reply_to(&read, Response::ReadHoldingRegisters(vec![1, 2])),
+            Reply::Words(ref w) if w == &[1, 2]
+        ));
+        assert!(matches!(
+            reply_to(&read, Response::ReadHoldingRegisters(vec![1])),
+            Reply::Unexpected(_)
+        ));
+        assert!(matches!(
+            reply_to(&read, Response::ReadInputRegisters(vec![1, 2])),
+            Reply::Unexpected(_)
+        ));
     }
 }
