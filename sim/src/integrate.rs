@@ -193,17 +193,11 @@ widest! {
     fn first_half_widest(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool = first_half_chunk
 }
 
-/// One chunk of beads for the first half (index 0 is the chunk's first bead):
-/// `ref_pos` the list's reference positions, or none for no list check.
+/// One chunk of beads for the first half (index 0 is the chunk's first bead): what the
+/// kick works on, the positions, and the list's reference positions (none: no check).
 struct FirstHalf<'a> {
+    kick: Kick<'a>,
     pos: Vec3sMut<'a>,
-    vel: Vec3sMut<'a>,
-    omega: Vec3sMut<'a>,
-    force: Vec3sMut<'a>,
-    torque: Vec3sMut<'a>,
-    spin: &'a mut [f64],
-    inv_mass: &'a [f64],
-    inv_inertia: &'a [f64],
     ref_pos: Option<Vec3sRef<'a>>,
 }
 
@@ -211,26 +205,11 @@ struct FirstHalf<'a> {
 #[inline(always)]
 fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool {
     let FirstHalf {
+        kick: mut k,
         pos,
-        vel,
-        omega,
-        force,
-        torque,
-        spin,
-        inv_mass,
-        inv_inertia,
         ref_pos,
     } = b;
-    let n = spin.len();
-    let mut k = Kick {
-        vel,
-        omega,
-        force,
-        torque,
-        spin,
-        inv_mass,
-        inv_inertia,
-    };
+    let n = k.spin.len();
     kick_all::<true>(&mut k, 0.5 * dt);
     let (vx, vy, vz) = (&k.vel.x[..n], &k.vel.y[..n], &k.vel.z[..n]);
     let (xx, xy, xz) = (&mut pos.x[..n], &mut pos.y[..n], &mut pos.z[..n]);
@@ -276,19 +255,40 @@ pub fn first_half_moved(
     let n = pos.len();
     let check = ref_pos.len() == n;
     let chunks = chunks.clamp(1, n.max(1));
-    if chunks == 1 {
+    // the chunk from bead `a` on: the same on one thread and on several
+    let run = |a: usize,
+               pos: Vec3sMut<'_>,
+               vel: Vec3sMut<'_>,
+               omega: Vec3sMut<'_>,
+               force: Vec3sMut<'_>,
+               torque: Vec3sMut<'_>,
+               spin: &mut [f64]| {
+        let m = spin.len();
         let b = FirstHalf {
-            pos: pos.view_mut(),
-            vel: vel.view_mut(),
-            omega: omega.view_mut(),
-            force: force.view_mut(),
-            torque: torque.view_mut(),
-            spin: spin_resist,
-            inv_mass,
-            inv_inertia,
-            ref_pos: check.then(|| ref_pos.view()),
+            kick: Kick {
+                vel,
+                omega,
+                force,
+                torque,
+                spin,
+                inv_mass: &inv_mass[a..a + m],
+                inv_inertia: &inv_inertia[a..a + m],
+            },
+            pos,
+            ref_pos: check.then(|| ref_pos.view().range(a, m)),
         };
-        return first_half_widest(Isa::detected(), b, dt, lim2);
+        first_half_widest(Isa::detected(), b, dt, lim2)
+    };
+    if chunks == 1 {
+        return run(
+            0,
+            pos.view_mut(),
+            vel.view_mut(),
+            omega.view_mut(),
+            force.view_mut(),
+            torque.view_mut(),
+            spin_resist,
+        );
     }
     use rayon::prelude::*;
     let len = n.div_ceil(chunks).max(1);
@@ -300,19 +300,7 @@ pub fn first_half_moved(
         .zip(spin_resist.par_chunks_mut(len))
         .enumerate()
         .map(|(c, (((((pos, vel), omega), force), torque), spin))| {
-            let (a, m) = (c * len, spin.len());
-            let b = FirstHalf {
-                pos,
-                vel,
-                omega,
-                force,
-                torque,
-                spin,
-                inv_mass: &inv_mass[a..a + m],
-                inv_inertia: &inv_inertia[a..a + m],
-                ref_pos: check.then(|| ref_pos.view().range(a, m)),
-            };
-            first_half_widest(Isa::detected(), b, dt, lim2)
+            run(c * len, pos, vel, omega, force, torque, spin)
         })
         .reduce(|| false, |a, b| a || b)
 }
@@ -485,14 +473,16 @@ mod tests {
                 let (mut x, mut v, mut w) = (x0.clone(), v0.clone(), w0.clone());
                 let (mut f, mut t, mut spin) = (f0.clone(), t0.clone(), spin0.clone());
                 let b = FirstHalf {
+                    kick: Kick {
+                        vel: v.view_mut(),
+                        omega: w.view_mut(),
+                        force: f.view_mut(),
+                        torque: t.view_mut(),
+                        spin: &mut spin,
+                        inv_mass: &im,
+                        inv_inertia: &ii,
+                    },
                     pos: x.view_mut(),
-                    vel: v.view_mut(),
-                    omega: w.view_mut(),
-                    force: f.view_mut(),
-                    torque: t.view_mut(),
-                    spin: &mut spin,
-                    inv_mass: &im,
-                    inv_inertia: &ii,
                     ref_pos: Some(refs.view()),
                 };
                 let m = first_half_widest(isa, b, dt, lim2);
