@@ -39,6 +39,8 @@ pub struct BeadInputs<'a, K> {
     /// Per bead, the walls it may touch (bit w for wall w; walls from 32 on are always
     /// looked at). See [`near_walls`].
     pub near: &'a [u32],
+    /// The beads that may touch a wall, in increasing index ([`beads_near`]).
+    pub near_beads: &'a [u32],
     /// The pair stage has already added the pair outputs to the beads' force, torque
     /// and spin resistance (one chunk); otherwise they are summed here from `pair_out`.
     pub summed: bool,
@@ -226,6 +228,23 @@ pub fn near_walls(
     }));
 }
 
+/// The beads whose set of near walls is not empty (all of them when there are walls
+/// from 32 on, which are always looked at), in increasing index.
+pub fn beads_near(near: &[u32], walls: usize, out: &mut Vec<u32>) {
+    let valid = if walls >= 32 {
+        u32::MAX
+    } else {
+        (1u32 << walls) - 1
+    };
+    out.clear();
+    out.extend(
+        (0u32..)
+            .zip(near)
+            .filter(|&(_, &m)| m & valid != 0 || walls > 32)
+            .map(|(i, _)| i),
+    );
+}
+
 /// Runs the kernel over the block, keeps the history and adds each output to its bead
 /// (in block order, which is the beads' and then the walls' order).
 #[inline(always)]
@@ -292,9 +311,9 @@ fn chunk<K: Kernel>(
     let params = inp.ctx.pairs;
     let nw = inp.walls.len();
     let valid = if nw >= 32 { u32::MAX } else { (1u32 << nw) - 1 };
-    for li in 0..count {
-        let i = first + li;
-        if !inp.summed {
+    if !inp.summed {
+        for li in 0..count {
+            let i = first + li;
             let (mut f, mut t, mut s) = (Vec3::zeros(), Vec3::zeros(), 0.0);
             for &e in inp.adjacency.of(i) {
                 let k = (e >> 1) as usize;
@@ -315,6 +334,16 @@ fn chunk<K: Kernel>(
             m.torque.set(li, t);
             m.spin[li] = s;
         }
+    }
+    // only the beads that may touch a wall: most beads of a bed touch none, and a test
+    // per bead of whether it does was mispredicted about one bead in two
+    let beads = inp.near_beads;
+    let (lo, hi) = (
+        beads.partition_point(|&k| (k as usize) < first),
+        beads.partition_point(|&k| (k as usize) < first + count),
+    );
+    for &k in &beads[lo..hi] {
+        let (i, li) = (k as usize, k as usize - first);
         let (x, r) = (bpos.get(i), b.radius[i]);
         let (v, w) = (m.vel.get(li), m.omega.get(li));
         let mut near = inp.near[i] & valid;

@@ -45,6 +45,7 @@ pub struct Simulation {
     /// Per bead, the walls it may touch; made again when `near_dirty` or a body has
     /// moved too far from `near_disp`.
     near: Vec<u32>,
+    near_beads: Vec<u32>,
     near_disp: Vec<crate::Vec3>,
     near_dirty: bool,
     /// Look only at the walls in `near` (off: every wall for every bead).
@@ -111,6 +112,7 @@ impl Simulation {
             adjacency: Adjacency::default(),
             adj_dirty: true,
             near: Vec::new(),
+            near_beads: Vec::new(),
             near_disp: Vec::new(),
             near_dirty: true,
             cull_walls: true,
@@ -393,6 +395,7 @@ impl Simulation {
         if !self.cull_walls {
             self.near.clear();
             self.near.resize(n, u32::MAX);
+            bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
         } else if self.near_dirty || body_moved || self.near.len() != n {
             bead_pass::near_walls(
                 &self.world.particles.pos,
@@ -406,6 +409,7 @@ impl Simulation {
             self.near_disp
                 .extend(self.body_state.iter().map(|(d, _)| *d));
             self.near_dirty = false;
+            bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
         }
         t = self.timers.add(Stage::NeighborSearch, t);
 
@@ -451,6 +455,7 @@ impl Simulation {
             pair_out: &self.pair_out,
             old_walls: &self.wall_hist,
             near: &self.near,
+            near_beads: &self.near_beads,
             summed: chunks == 1,
             kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
         };
