@@ -182,9 +182,14 @@ impl Sawtooth {
         let lo = (p.x - r - widen).max(0.0);
         // through i64: a cast to usize costs several times more instructions here
         let k = (lo * self.inv_period) as i64 as usize;
-        let u = lo - k as f64 * self.period;
-        // one below: a convex vertex is tested with the segment it ends
-        let s_lo = (2 * k + usize::from(u > self.rise)).saturating_sub(1);
+        // From tooth k's gentle face on. A convex vertex is tested with the segment it
+        // ends: the tip ending that face is then covered when lo lies in the steep face
+        // after it, and the vertex starting the face is a valley (concave). Segments
+        // before it end at or before k * period, which lo (widened) passes by more than
+        // any rounding of k. Finding which face lo lies in, as before, took a conversion
+        // back to a float and a comparison: a chain of latencies that every query waited
+        // on before its first load.
+        let s_lo = 2 * k;
         // the candidates end at the first segment starting beyond x + r
         self.hits_from(p, r, s_lo, p.x + r + widen, out);
     }
@@ -308,10 +313,13 @@ mod tests {
         let mut touched = 0;
         for k in 0..200_000 {
             let r = 0.25e-3 * (0.2 + 2.0 * next());
-            let x = if k % 5 == 0 {
-                // exactly at a tooth boundary or tip, plus or minus r
+            let x = if k % 3 == 0 {
+                // exactly at a tooth boundary or tip, plus or minus r, and where the
+                // widened range starts right at a boundary (within rounding of it)
                 let t = (next() * 100.0).floor() * 1e-3;
-                t + [0.0, 0.85e-3, r, -r][k % 4]
+                let widen = 1e-9 * s.period();
+                let at = [0.0, 0.85e-3, r, -r, r + widen, r + widen + 1e-19, r + widen - 1e-19];
+                t + at[k % at.len()]
             } else {
                 -1e-3 + 0.102 * next()
             };
