@@ -263,6 +263,64 @@ fn flush<K: Kernel>(
     b.len = 0;
 }
 
+/// Listed pairs per pre-scan ([`touch_flags`]).
+const SCAN: usize = 256;
+
+crate::integrate::widest! {
+    /// [`touch_flags`] on `isa`.
+    fn touch_flags_widest(
+        pairs: &[[u32; 2]],
+        touching: &[bool],
+        pos: Vec3sRef<'_>,
+        radius: &[f64],
+        out: &mut [u64; SCAN / 64],
+    ) -> () = touch_flags
+}
+
+/// Which of `pairs` (at most [`SCAN`]) the pair loop must visit, as bits (pair q: bit
+/// q % 64 of word q / 64): those that touch, by the pair loop's own test (the same
+/// operations, so the same answer), and those that touched last step (`touching`), whose
+/// history it clears. One loop over the pairs, which the compiler vectorises with
+/// gathers; in a paper run most listed pairs need no visit, and the scalar loop spent
+/// its loads and tests on each of them.
+#[inline(always)]
+fn touch_flags(
+    pairs: &[[u32; 2]],
+    touching: &[bool],
+    pos: Vec3sRef<'_>,
+    radius: &[f64],
+    out: &mut [u64; SCAN / 64],
+) {
+    *out = [0; SCAN / 64];
+    let n = radius
+        .len()
+        .min(pos.x.len())
+        .min(pos.y.len())
+        .min(pos.z.len());
+    let Some(last) = n.checked_sub(1) else {
+        return;
+    };
+    let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
+    for ((word, pairs), touching) in out
+        .iter_mut()
+        .zip(pairs.chunks(64))
+        .zip(touching.chunks(64))
+    {
+        let mut bits = 0u64;
+        for (q, (&[i, j], &was)) in pairs.iter().zip(touching).enumerate() {
+            // listed indices are in range; the clamp only lets the compiler drop its checks
+            let (i, j) = ((i as usize).min(last), (j as usize).min(last));
+            let (dx, dy, dz) = (px[j] - px[i], py[j] - py[i], pz[j] - pz[i]);
+            let rs = radius[i] + radius[j];
+            // Vec3::norm_squared's sum, in its order
+            let dist2 = (dx * dx + dy * dy) + dz * dz;
+            let visit = (dist2 < rs * rs && dist2 > 0.0) | was;
+            bits |= u64::from(visit) << q;
+        }
+        *word = bits;
+    }
+}
+
 /// Pairs `first..first + data.len()` of the list.
 #[inline(always)]
 fn pair_chunk<K: Kernel>(
@@ -283,42 +341,63 @@ fn pair_chunk<K: Kernel>(
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
     block.len = 0;
-    for (k, &[i, j]) in pairs.iter().enumerate() {
-        let (iu, ju) = (i as usize, j as usize);
-        let d = pos.get(ju) - pos.get(iu);
-        let (ri, rj) = (radius[iu], radius[ju]);
-        let rs = ri + rj;
-        let dist2 = d.norm_squared();
-        if dist2 < rs * rs && dist2 > 0.0 {
-            let dist = dist2.sqrt();
-            let n = d * (1.0 / dist);
-            let vrel =
-                vel.get(iu) - vel.get(ju) + (omega.get(iu) * ri + omega.get(ju) * rj).cross(&n);
-            let overlap = rs - dist;
-            let (mi, mj) = (mass[iu], mass[ju]);
-            let pair = inp.materials.pair_index(material[iu], material[ju]);
-            let g = Geometry::new(
-                i,
-                j,
-                false,
-                pair,
-                n,
-                overlap,
-                ri * rj / rs,
-                mi * mj / (mi + mj),
-                ri,
-                rj,
-                vrel,
-            );
-            block.push(k as u32, &g, &params[pair as usize], &data[k]);
-            touching[k] = true;
-            worst.see(overlap, ri.min(rj), id[iu]);
-            if block.is_full() {
-                flush(kernel, &inp.ctx, block, data, &mut out);
+    let isa = crate::contact::isa::Isa::detected();
+    let mut visit = [0u64; SCAN / 64];
+    for base in (0..pairs.len()).step_by(SCAN) {
+        let end = (base + SCAN).min(pairs.len());
+        touch_flags_widest(
+            isa,
+            &pairs[base..end],
+            &touching[base..end],
+            pos,
+            radius,
+            &mut visit,
+        );
+        // only the pairs that touch or touched: in a paper run a few in ten
+        for (w, &word) in visit.iter().enumerate() {
+            let mut word = word;
+            while word != 0 {
+                let k = base + 64 * w + word.trailing_zeros() as usize;
+                word &= word - 1;
+                let [i, j] = pairs[k];
+                let (iu, ju) = (i as usize, j as usize);
+                let d = pos.get(ju) - pos.get(iu);
+                let (ri, rj) = (radius[iu], radius[ju]);
+                let rs = ri + rj;
+                let dist2 = d.norm_squared();
+                if dist2 < rs * rs && dist2 > 0.0 {
+                    let dist = dist2.sqrt();
+                    let n = d * (1.0 / dist);
+                    let vrel = vel.get(iu) - vel.get(ju)
+                        + (omega.get(iu) * ri + omega.get(ju) * rj).cross(&n);
+                    let overlap = rs - dist;
+                    let (mi, mj) = (mass[iu], mass[ju]);
+                    let pair = inp.materials.pair_index(material[iu], material[ju]);
+                    let g = Geometry::new(
+                        i,
+                        j,
+                        false,
+                        pair,
+                        n,
+                        overlap,
+                        ri * rj / rs,
+                        mi * mj / (mi + mj),
+                        ri,
+                        rj,
+                        vrel,
+                    );
+                    block.push(k as u32, &g, &params[pair as usize], &data[k]);
+                    touching[k] = true;
+                    worst.see(overlap, ri.min(rj), id[iu]);
+                    if block.is_full() {
+                        flush(kernel, &inp.ctx, block, data, &mut out);
+                    }
+                } else {
+                    // touched last step (else it would not be visited)
+                    data[k] = [0.0; crate::contact::MAX_HISTORY];
+                    touching[k] = false;
+                }
             }
-        } else if touching[k] {
-            data[k] = [0.0; crate::contact::MAX_HISTORY];
-            touching[k] = false;
         }
     }
     flush(kernel, &inp.ctx, block, data, &mut out);

@@ -318,7 +318,15 @@ mod tests {
                 // widened range starts right at a boundary (within rounding of it)
                 let t = (next() * 100.0).floor() * 1e-3;
                 let widen = 1e-9 * s.period();
-                let at = [0.0, 0.85e-3, r, -r, r + widen, r + widen + 1e-19, r + widen - 1e-19];
+                let at = [
+                    0.0,
+                    0.85e-3,
+                    r,
+                    -r,
+                    r + widen,
+                    r + widen + 1e-19,
+                    r + widen - 1e-19,
+                ];
                 t + at[k % at.len()]
             } else {
                 -1e-3 + 0.102 * next()
