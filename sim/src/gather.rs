@@ -423,6 +423,61 @@ mod tests {
     }
 
     #[test]
+    fn touch_flags_pick_the_touching_and_the_touched_at_every_width() {
+        // beads on a jittered line, some overlapping their neighbours; one pair of
+        // coincident beads (distance 0: not a contact); a tile not full
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 300;
+        let mut pos = crate::soa::Vec3s::new();
+        let radius: Vec<f64> = (0..n).map(|_| 0.5 + 0.1 * next()).collect();
+        for i in 0..n {
+            pos.push(crate::Vec3::new(
+                i as f64 + 0.3 * next(),
+                0.2 * next(),
+                0.2 * next(),
+            ));
+        }
+        pos.set(7, pos.get(6));
+        let pairs: Vec<[u32; 2]> = (0..n as u32)
+            .flat_map(|i| (i + 1..(i + 3).min(n as u32)).map(move |j| [i, j]))
+            .take(SCAN - 56)
+            .collect();
+        let touching: Vec<bool> = (0..pairs.len()).map(|_| next() < 0.2).collect();
+        let expect: Vec<bool> = pairs
+            .iter()
+            .zip(&touching)
+            .map(|(&[i, j], &was)| {
+                let (i, j) = (i as usize, j as usize);
+                let d = pos.get(j) - pos.get(i);
+                let rs = radius[i] + radius[j];
+                (d.norm_squared() < rs * rs && d.norm_squared() > 0.0) || was
+            })
+            .collect();
+        let touch = expect
+            .iter()
+            .zip(&touching)
+            .filter(|(&e, &w)| e && !w)
+            .count();
+        assert!(touch > 20 && expect.iter().any(|&e| !e), "{touch}");
+        for isa in crate::contact::isa::Isa::available() {
+            let mut bits = [u64::MAX; SCAN / 64];
+            touch_flags_widest(isa, &pairs, &touching, pos.view(), &radius, &mut bits);
+            let got: Vec<bool> = (0..pairs.len())
+                .map(|q| bits[q / 64] >> (q % 64) & 1 == 1)
+                .collect();
+            assert_eq!(got, expect, "{isa:?}");
+            // nothing beyond the pairs given
+            assert!((pairs.len()..SCAN).all(|q| bits[q / 64] >> (q % 64) & 1 == 0));
+        }
+    }
+
+    #[test]
     fn worst_keeps_the_first_of_equal_overlaps() {
         let mut w = Worst::default();
         w.see(0.1, 1.0, 5);
