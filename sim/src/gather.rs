@@ -353,7 +353,8 @@ fn pair_chunk<K: Kernel>(
             radius,
             &mut visit,
         );
-        // only the pairs that touch or touched: in a paper run a few in ten
+        // only the pairs that touch or touched: most listed pairs do not (in the drive
+        // some 230 contacts of ~4000 listed)
         for (w, &word) in visit.iter().enumerate() {
             let mut word = word;
             while word != 0 {

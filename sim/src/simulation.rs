@@ -146,6 +146,8 @@ impl Simulation {
 
     pub(crate) fn set_cull_walls(&mut self, on: bool) {
         self.cull_walls = on;
+        // the sets are made again for the new setting at the next step
+        self.near.clear();
     }
 
     /// The complete dynamic state, for a checkpoint.
@@ -393,9 +395,12 @@ impl Simulation {
                 .zip(&self.body_state)
                 .any(|(d0, (d, _))| (d - d0).norm_squared() > allowance * allowance);
         if !self.cull_walls {
-            self.near.clear();
-            self.near.resize(n, u32::MAX);
-            bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
+            // every bead looks at every wall: the sets change only with the bead count
+            if self.near.len() != n {
+                self.near.clear();
+                self.near.resize(n, u32::MAX);
+                bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
+            }
         } else if self.near_dirty || body_moved || self.near.len() != n {
             bead_pass::near_walls(
                 &self.world.particles.pos,
