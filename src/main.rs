@@ -2,6 +2,10 @@
 
 use clap::Parser;
 
+/// Bead arrays on cache lines, so that two threads never share one (see `sim::alloc`).
+#[global_allocator]
+static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;
+
 fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(

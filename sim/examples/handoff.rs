@@ -1,13 +1,22 @@
 //! How much a hand-off between two threads costs on this machine: two equal tasks run
 //! one after the other, through `rayon::join`, through `rayon::join` with the other
-//! worker kept spinning on `rayon::yield_now` (what the engine does), and through a
-//! plain thread spinning on an atomic. Numbers for docs/PERFORMANCE.md ("Threads").
+//! worker kept spinning on `rayon::yield_now` (what the engine did before its team),
+//! through a plain thread spinning on an atomic, and through the engine's
+//! `sim::team::Team`. Then the cost of two threads sharing a cache line at their bound:
+//! a kick-like pass over 13 arrays of 1500 values, cut in two for a team of two, with
+//! the arrays on cache lines (as `sim::alloc::LineAligned`, set here, gives) and 16
+//! bytes off them (what the system allocator gives). Numbers for docs/PERFORMANCE.md
+//! ("Threads").
 //!
 //!     cargo run --release -p sim --example handoff -- 2000 20000
 
+use sim::team::Team;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
+
+#[global_allocator]
+static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;
 
 /// A task of `n` rounds of eight independent multiply-adds (about 3 ns a round).
 fn work(n: u64) -> f64 {
@@ -38,8 +47,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let iters = 20_000u32;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
-    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread |");
-    println!("|---:|---:|---:|---:|---:|");
+    let team = Team::new(2)?;
+    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread | sim::team::Team |");
+    println!("|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
         let serial = per_pair(iters, || {
             for _ in 0..iters {
@@ -101,7 +111,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 stop.store(true, Ordering::Release);
             })
         });
-        println!("| {n} | {serial:.2} | {join:.2} | {spinning:.2} | {thread:.2} |");
+        let teamed = per_pair(iters, || {
+            let _hot = team.stretch();
+            for _ in 0..iters {
+                team.map(0, vec![n, n], &|_, n| black_box(work(n)));
+            }
+        });
+        println!("| {n} | {serial:.2} | {join:.2} | {spinning:.2} | {thread:.2} | {teamed:.2} |");
+    }
+    println!();
+    println!("| pass over 13 arrays of 1500, µs | one thread | team of two, cut at 752 |");
+    println!("|---|---:|---:|");
+    let mut arrays: Vec<Vec<f64>> = (0..13).map(|k| vec![1.0 + f64::from(k); 1502]).collect();
+    for (name, off) in [
+        ("arrays on cache lines", 0),
+        ("arrays 16 bytes off them", 2),
+    ] {
+        let one = per_pair(iters, || {
+            for _ in 0..iters {
+                let mut all: Vec<&mut [f64]> =
+                    arrays.iter_mut().map(|a| &mut a[off..off + 1500]).collect();
+                pass(&mut all);
+            }
+        });
+        let two = per_pair(iters, || {
+            let _hot = team.stretch();
+            for _ in 0..iters {
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for v in arrays.iter_mut() {
+                    let (x, y) = v[off..off + 1500].split_at_mut(752);
+                    a.push(x);
+                    b.push(y);
+                }
+                team.map(0, vec![a, b], &|_, mut p: Vec<&mut [f64]>| pass(&mut p));
+            }
+        });
+        println!("| {name} | {one:.2} | {two:.2} |");
     }
     Ok(())
+}
+
+/// Six arrays kicked by six others times a seventh, the six then zeroed: the shape of
+/// the engine's first half kick.
+fn pass(a: &mut [&mut [f64]]) {
+    let n = a.iter().map(|v| v.len()).min().unwrap_or(0);
+    let (head, tail) = a.split_at_mut(6);
+    for i in 0..n {
+        for k in 0..6 {
+            head[k][i] += tail[k][i] * 1e-6 * tail[6][i];
+            tail[k][i] = 0.0;
+        }
+    }
+    black_box(&head[0][..]);
 }

@@ -1,25 +1,25 @@
 //! The per-bead stage that closes a step, one pass over the beads doing what used to be
-//! four: sum the pair outputs onto each bead (in pair-list order), find and compute its
-//! wall contacts, add gravity, and give the second half kick with the state check. It
-//! also notes whether any bead is past a sink, so the next step's exchange can skip its
-//! own pass over the beads when none is.
+//! three: find and compute each bead's wall contacts (adding them to the pair stage's
+//! sums), add gravity, and give the second half kick with the state check. It also notes
+//! whether any bead is past a sink, so the next step's exchange can skip its own pass
+//! over the beads when none is.
 //!
-//! Beads are independent here (each reads only the pair outputs and its own state), so
-//! threads take contiguous chunks of beads, and the chunks' wall histories are joined in
-//! chunk order: the result is the same bits for any number of chunks.
+//! Beads are independent here (each reads only its own state), so threads take the same
+//! contiguous chunks of beads as in the pair stage, and the chunks' wall histories are
+//! joined in chunk order: the result is the same bits for any number of chunks.
 
-use crate::contact::kernel::{Block, Geometry, Kernel, Output, BLOCK};
+use crate::contact::kernel::{Block, Geometry, Kernel, BLOCK};
 use crate::contact::{PartContext, MAX_HISTORY};
-use crate::gather::{Adjacency, Worst};
+use crate::gather::Worst;
 use crate::history::{History, WallCursor, WallHistory, WallKey};
 use crate::integrate::{self, widest};
 use crate::material::MaterialTable;
 use crate::particles::Particles;
 use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
+use crate::team::Team;
 use crate::wall::{Shape, Wall, WallHit};
 use crate::world::Sink;
 use crate::Vec3;
-use rayon::prelude::*;
 
 /// What the pass reads besides the beads.
 pub struct BeadInputs<'a, K> {
@@ -31,35 +31,90 @@ pub struct BeadInputs<'a, K> {
     pub bodies: &'a [(Vec3, Vec3)],
     pub sinks: &'a [Sink],
     pub gravity: Vec3,
-    pub adjacency: &'a Adjacency,
-    pub touching: &'a [bool],
-    pub pair_out: &'a [Output],
-    /// Last step's wall contacts.
-    pub old_walls: &'a WallHistory,
     /// Per bead, the walls it may touch (bit w for wall w; walls from 32 on are always
     /// looked at). See [`near_walls`].
     pub near: &'a [u32],
     /// The beads that may touch a wall, in increasing index ([`beads_near`]).
     pub near_beads: &'a [u32],
-    /// The pair stage has already added the pair outputs to the beads' force, torque
-    /// and spin resistance (one chunk); otherwise they are summed here from `pair_out`.
-    pub summed: bool,
     /// Half step and squared speed limit of the second half kick; `None` leaves the
     /// kick to a later stage (when body forces still have to act).
     pub kick: Option<(f64, f64)>,
 }
 
-/// A chunk's new wall contacts (keys and history), a hit buffer and a kernel block,
-/// reused from step to step. Each on its own cache lines: the chunks' threads update
-/// these vectors' lengths at every contact, and two of them sharing a line made two
-/// threads slower than one.
+/// A chunk's new wall contacts (keys and history), its contacts of the last pass (when
+/// that ran in chunks), a hit buffer and a kernel block, reused from step to step. Each
+/// on its own cache lines: the chunks' threads update these vectors' lengths at every
+/// contact, and two of them sharing a line made two threads slower than one.
 #[derive(Debug, Default)]
 #[repr(align(128))]
 pub struct ChunkScratch {
-    pub keys: Vec<WallKey>,
-    pub data: Vec<History>,
+    keys: Vec<WallKey>,
+    data: Vec<History>,
+    old: WallHistory,
     hits: Vec<WallHit>,
     block: Option<Box<Block>>,
+}
+
+/// The wall contacts from one step to the next: one history, or, after a pass in chunks,
+/// each chunk's in its scratch (`ChunkScratch::old`), so that no thread reads contacts
+/// another thread wrote; joined only when the chunks change or the whole is asked for.
+#[derive(Debug, Default)]
+pub struct WallContacts {
+    joined: WallHistory,
+    /// The bounds of the chunks that hold the contacts, if they do.
+    per_chunk: Option<Vec<usize>>,
+}
+
+impl WallContacts {
+    pub fn new(stride: usize) -> Self {
+        WallContacts {
+            joined: WallHistory::new(stride),
+            per_chunk: None,
+        }
+    }
+
+    /// All the contacts in one history (in bead order), to read or edit.
+    pub fn join(&mut self, scratch: &[ChunkScratch]) -> &mut WallHistory {
+        if let Some(b) = self.per_chunk.take() {
+            self.joined.keys.clear();
+            self.joined.data.clear();
+            for sc in &scratch[..b.len() - 1] {
+                self.joined.keys.extend_from_slice(&sc.old.keys);
+                self.joined.data.extend_from_slice(&sc.old.data);
+            }
+        }
+        &mut self.joined
+    }
+
+    /// A copy of all the contacts in one history.
+    pub fn to_history(&self, scratch: &[ChunkScratch]) -> WallHistory {
+        let Some(b) = &self.per_chunk else {
+            return self.joined.clone();
+        };
+        let mut w = WallHistory::new(self.joined.stride);
+        for sc in &scratch[..b.len() - 1] {
+            w.keys.extend_from_slice(&sc.old.keys);
+            w.data.extend_from_slice(&sc.old.data);
+        }
+        w
+    }
+
+    /// How many contacts there are.
+    pub fn len(&self, scratch: &[ChunkScratch]) -> usize {
+        match &self.per_chunk {
+            Some(b) => scratch[..b.len() - 1]
+                .iter()
+                .map(|s| s.old.keys.len())
+                .sum(),
+            None => self.joined.keys.len(),
+        }
+    }
+
+    /// Replaces them all.
+    pub fn set(&mut self, h: WallHistory) {
+        self.joined = h;
+        self.per_chunk = None;
+    }
 }
 
 /// What a pass found.
@@ -109,14 +164,16 @@ struct Moving<'a> {
     spin: &'a mut [f64],
 }
 
-/// Runs the pass over `p` in `chunks` chunks (1: on this thread) and leaves the new wall
-/// contacts in `walls_out`.
+/// Runs the pass over `p` in the chunks that `bounds` gives (beads `bounds[c]..bounds[c +
+/// 1]`, chunk c on thread c; one chunk: on this thread), reading last step's wall
+/// contacts from `walls` and leaving the new ones there.
 pub fn run<K: Kernel>(
     inp: &BeadInputs<'_, K>,
     p: &mut Particles,
     scratch: &mut Vec<ChunkScratch>,
-    chunks: usize,
-    walls_out: &mut WallHistory,
+    team: &Team,
+    bounds: &[usize],
+    walls: &mut WallContacts,
 ) -> Found {
     let Particles {
         id,
@@ -142,13 +199,13 @@ pub fn run<K: Kernel>(
         material,
     };
     let n = fixed.pos.len();
-    let chunks = chunks.clamp(1, n.max(1));
-    if scratch.len() < chunks {
-        scratch.resize_with(chunks, ChunkScratch::default);
+    let count = bounds.len().max(2) - 1;
+    if scratch.len() < count {
+        scratch.resize_with(count, ChunkScratch::default);
     }
-    let len = n.div_ceil(chunks).max(1);
-    let chunks = n.div_ceil(len).max(1);
-    let found = if chunks == 1 {
+    let stride = walls.joined.stride;
+    if count == 1 || bounds[count] != n {
+        walls.join(scratch);
         let m = Moving {
             vel: vel.view_mut(),
             omega: omega.view_mut(),
@@ -156,42 +213,77 @@ pub fn run<K: Kernel>(
             torque: torque.view_mut(),
             spin: spin_resist,
         };
-        chunk(inp, &fixed, 0, m, &mut scratch[0])
-    } else {
-        vel.par_chunks_mut(len)
-            .zip(omega.par_chunks_mut(len))
-            .zip(force.par_chunks_mut(len))
-            .zip(torque.par_chunks_mut(len))
-            .zip(spin_resist.par_chunks_mut(len))
-            .zip(scratch.par_iter_mut())
-            .enumerate()
-            .map(|(c, (((((vel, omega), force), torque), spin), sc))| {
-                let m = Moving {
-                    vel,
-                    omega,
-                    force,
-                    torque,
-                    spin,
-                };
-                chunk(inp, &fixed, c * len, m, sc)
-            })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .fold(Found::default(), Found::then)
-    };
-    walls_out.stride = inp.old_walls.stride;
-    if chunks == 1 {
-        std::mem::swap(&mut walls_out.keys, &mut scratch[0].keys);
-        std::mem::swap(&mut walls_out.data, &mut scratch[0].data);
-    } else {
-        walls_out.keys.clear();
-        walls_out.data.clear();
-        for sc in &scratch[..chunks] {
-            walls_out.keys.extend_from_slice(&sc.keys);
-            walls_out.data.extend_from_slice(&sc.data);
-        }
+        let sc = &mut scratch[0];
+        let found = chunk(inp, &fixed, 0, m, sc, &walls.joined);
+        std::mem::swap(&mut walls.joined.keys, &mut sc.keys);
+        std::mem::swap(&mut walls.joined.data, &mut sc.data);
+        return found;
     }
+    // each chunk reads its own last contacts if it had the same beads then
+    let own = walls.per_chunk.as_deref() == Some(bounds);
+    let joined = walls.join_unless(own, scratch);
+    let mut parts = Vec::with_capacity(count);
+    let (mut vel, mut omega, mut force, mut torque) = (
+        vel.view_mut(),
+        omega.view_mut(),
+        force.view_mut(),
+        torque.view_mut(),
+    );
+    let mut spin = &mut spin_resist[..];
+    for (w, sc) in bounds.windows(2).zip(scratch.iter_mut()) {
+        let len = w[1] - w[0];
+        parts.push((
+            (
+                vel.take_front(len),
+                omega.take_front(len),
+                force.take_front(len),
+                torque.take_front(len),
+            ),
+            crate::soa::take_front(&mut spin, len),
+            sc,
+        ));
+    }
+    let found = team
+        .map(crate::team::STAGE_BEADS, parts, &|c,
+                                                (
+            (vel, omega, force, torque),
+            spin,
+            sc,
+        )| {
+            let m = Moving {
+                vel,
+                omega,
+                force,
+                torque,
+                spin,
+            };
+            let found = if own {
+                let old = std::mem::take(&mut sc.old);
+                let f = chunk(inp, &fixed, bounds[c], m, sc, &old);
+                sc.old = old;
+                f
+            } else {
+                chunk(inp, &fixed, bounds[c], m, sc, joined)
+            };
+            std::mem::swap(&mut sc.keys, &mut sc.old.keys);
+            std::mem::swap(&mut sc.data, &mut sc.old.data);
+            sc.old.stride = stride;
+            found
+        })
+        .into_iter()
+        .fold(Found::default(), Found::then);
+    walls.per_chunk = Some(bounds.to_vec());
     found
+}
+
+impl WallContacts {
+    /// Joins the contacts unless each chunk is to read its own.
+    fn join_unless(&mut self, own: bool, scratch: &[ChunkScratch]) -> &WallHistory {
+        if !own {
+            self.join(scratch);
+        }
+        &self.joined
+    }
 }
 
 /// How far (m) a wall body may move before the near-wall sets are made again.
@@ -271,9 +363,8 @@ fn flush<K: Kernel>(
     b.len = 0;
 }
 
-/// Beads `first..first + m.vel.len()`: per bead the sum of its pair outputs (unless the
-/// pair stage made it) and its wall contacts, in blocks; then per bead gravity and the
-/// kick.
+/// Beads `first..first + m.vel.len()`: per bead its wall contacts, in blocks, added to
+/// the pair stage's sums; then per bead gravity and the kick.
 #[inline(always)]
 fn chunk<K: Kernel>(
     inp: &BeadInputs<'_, K>,
@@ -281,6 +372,7 @@ fn chunk<K: Kernel>(
     first: usize,
     m: Moving<'_>,
     sc: &mut ChunkScratch,
+    old_walls: &WallHistory,
 ) -> Found {
     // every view cut to one length, so that each index is checked once
     let count = m.spin.len();
@@ -302,39 +394,13 @@ fn chunk<K: Kernel>(
     sc.keys.clear();
     sc.data.clear();
     let mut found = Found::default();
-    let mut cursor = WallCursor::starting_at(inp.old_walls, first as u32);
-    let block = sc
-        .block
-        .get_or_insert_with(|| Block::new(inp.old_walls.stride));
-    block.stride = inp.old_walls.stride.min(MAX_HISTORY);
+    let mut cursor = WallCursor::starting_at(old_walls, first as u32);
+    let block = sc.block.get_or_insert_with(|| Block::new(old_walls.stride));
+    block.stride = old_walls.stride.min(MAX_HISTORY);
     block.len = 0;
     let params = inp.ctx.pairs;
     let nw = inp.walls.len();
     let valid = if nw >= 32 { u32::MAX } else { (1u32 << nw) - 1 };
-    if !inp.summed {
-        for li in 0..count {
-            let i = first + li;
-            let (mut f, mut t, mut s) = (Vec3::zeros(), Vec3::zeros(), 0.0);
-            for &e in inp.adjacency.of(i) {
-                let k = (e >> 1) as usize;
-                if inp.touching[k] {
-                    let o = &inp.pair_out[k];
-                    if e & 1 == 0 {
-                        f += o.force;
-                        t += o.torque_i;
-                        s += o.spin_i;
-                    } else {
-                        f -= o.force;
-                        t += o.torque_j;
-                        s += o.spin_j;
-                    }
-                }
-            }
-            m.force.set(li, f);
-            m.torque.set(li, t);
-            m.spin[li] = s;
-        }
-    }
     // only the beads that may touch a wall: most beads of a bed touch none, and a test
     // per bead of whether it does was mispredicted about one bead in two
     let beads = inp.near_beads;

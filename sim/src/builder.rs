@@ -27,7 +27,7 @@ pub struct SimulationBuilder {
     model: ModelSpec,
     skin: Option<f64>,
     threads: usize,
-    batch: usize,
+    parallel_min: Option<usize>,
     fused: bool,
     spatial_sort: bool,
     limits: Limits,
@@ -59,7 +59,7 @@ impl SimulationBuilder {
             model: ModelSpec::default(),
             skin: None,
             threads: 1,
-            batch: 0,
+            parallel_min: None,
             fused: true,
             spatial_sort: true,
             limits: Limits::default(),
@@ -137,11 +137,14 @@ impl SimulationBuilder {
         self
     }
 
-    /// Pairs per parallel chunk (0: the list split evenly over the threads). A size set
-    /// here also splits lists too small to pay for it (tests of the parallel path).
-    /// Results do not depend on it.
-    pub fn batch_size(&mut self, n: usize) -> &mut Self {
-        self.batch = n;
+    /// Beds of at least `n` beads are split among the threads (default
+    /// [`PARALLEL_MIN_PARTICLES`]); smaller ones step on one. A small value here splits
+    /// beds too small to pay for it (tests of the parallel path). Results do not depend
+    /// on it.
+    ///
+    /// [`PARALLEL_MIN_PARTICLES`]: crate::simulation::PARALLEL_MIN_PARTICLES
+    pub fn parallel_min_beads(&mut self, n: usize) -> &mut Self {
+        self.parallel_min = Some(n);
         self
     }
 
@@ -258,7 +261,9 @@ impl SimulationBuilder {
             step,
             self.threads,
         )?;
-        sim.set_batch(self.batch);
+        if let Some(n) = self.parallel_min {
+            sim.set_parallel_min(n);
+        }
         sim.set_cull_walls(self.fused);
         sim.set_spatial_sort(self.spatial_sort);
         Ok(sim)

@@ -1,21 +1,20 @@
 //! The pair-contact stage: over the Verlet list, find the touching pairs, run the
-//! contact kernel on each and keep its output in the pair's slot; and the per-particle
-//! index ([`Adjacency`]) through which the bead pass later sums those outputs.
+//! contact kernel on each, keep its history in the pair's slot and add its output to the
+//! two beads' sums.
 //!
-//! Threads split the pair list into chunks, each writing only its own slots, and a
-//! particle's sum runs over its pairs in list order whatever the chunks were: results are
-//! the same bits for any thread count (no float atomics, no order that depends on timing).
+//! Threads each own a contiguous range of beads ([`Split`]) and add outputs only to
+//! their own beads, each bead's over its pairs in list order, as one thread does: results
+//! are the same bits for any thread count (no float atomics, no order that depends on
+//! timing).
 
-use crate::contact::kernel::{Block, Geometry, Kernel, Output};
+use crate::contact::kernel::{Block, Geometry, Kernel};
 use crate::contact::PartContext;
 use crate::history::{History, PairHistory};
 use crate::material::{MaterialId, MaterialTable};
 use crate::particles::Particles;
-use crate::soa::{Vec3sMut, Vec3sRef};
-use rayon::prelude::*;
-
-/// Default pairs per parallel chunk. Results do not depend on it.
-pub const DEFAULT_BATCH: usize = 2048;
+use crate::soa::{take_front, Vec3sMut, Vec3sRef};
+use crate::split::Split;
+use crate::team::Team;
 
 /// Largest overlap / radius seen, and which particle (by id); the first one in stage
 /// order wins ties, so it does not depend on threads.
@@ -48,49 +47,6 @@ impl Worst {
     }
 }
 
-/// For each particle, its entries in the pair list, in list order: `(k << 1) | second`,
-/// where `second` is 1 if the particle is the pair's j.
-#[derive(Debug, Clone, Default)]
-pub struct Adjacency {
-    pub start: Vec<u32>,
-    pub entries: Vec<u32>,
-    count: Vec<u32>,
-}
-
-impl Adjacency {
-    /// Rebuilds the index for `n` particles from a pair list.
-    pub fn build(&mut self, n: usize, pairs: &[[u32; 2]]) {
-        self.count.clear();
-        self.count.resize(n + 1, 0);
-        for &[i, j] in pairs {
-            self.count[i as usize + 1] += 1;
-            self.count[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.count[k + 1] += self.count[k];
-        }
-        self.start.clear();
-        self.start.extend_from_slice(&self.count);
-        self.entries.clear();
-        self.entries.resize(2 * pairs.len(), 0);
-        // filling in increasing k keeps each particle's entries in list order
-        for (k, &[i, j]) in pairs.iter().enumerate() {
-            let e = (k as u32) << 1;
-            let (i, j) = (i as usize, j as usize);
-            self.entries[self.count[i] as usize] = e;
-            self.count[i] += 1;
-            self.entries[self.count[j] as usize] = e | 1;
-            self.count[j] += 1;
-        }
-    }
-
-    /// The entries of particle i.
-    #[inline(always)]
-    pub fn of(&self, i: usize) -> &[u32] {
-        &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
-    }
-}
-
 /// What the pair stage reads.
 pub struct PairInputs<'a> {
     pub id: &'a [u64],
@@ -105,9 +61,8 @@ pub struct PairInputs<'a> {
     pub pairs: &'a [[u32; 2]],
 }
 
-/// Per-particle sums the serial pair stage adds its outputs to directly (zeroed by the
-/// caller), in list order: the same sums, bit for bit, as the bead pass forms from
-/// [`Adjacency`] when the stage runs in chunks.
+/// Per-bead sums the pair stage adds its outputs to (zeroed by the caller), each bead's
+/// in list order.
 pub struct Sums<'a> {
     pub force: Vec3sMut<'a>,
     pub torque: Vec3sMut<'a>,
@@ -157,110 +112,232 @@ impl<'a> PairInputs<'a> {
     }
 }
 
-/// Runs the kernel over every listed pair; afterwards `hist.touching[k]` says whether
-/// pair k touches this step. With `sums` (one thread) the outputs are added to them;
-/// without, the list runs in chunks of `batch` pairs and `out[k]` holds pair k's output
-/// for the bead pass to sum. `blocks` holds one reusable block per chunk.
+/// Runs the kernel over every listed pair that touches and adds its outputs to `sums`
+/// (zeroed by the caller); afterwards `hist.touching[k]` says whether pair k touches
+/// this step. With `chunks` > 1 the beads are split as [`Split`] says (as planned, or
+/// evenly if not planned for these beads), one chunk per thread; `blocks` holds one
+/// reusable block per chunk.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_contacts<K: Kernel>(
     kernel: &K,
     inp: &PairInputs<'_>,
     hist: &mut PairHistory,
-    out: &mut Vec<Output>,
+    split: &mut Split,
     blocks: &mut Vec<Box<Block>>,
-    batch: usize,
-    sums: Option<Sums<'_>>,
+    team: &Team,
+    chunks: usize,
+    mut sums: Sums<'_>,
 ) -> Worst {
-    let n = inp.pairs.len();
+    let nb = inp.radius.len();
     if blocks.is_empty() {
         blocks.push(Block::new(hist.stride));
     }
-    if let Some(mut sums) = sums {
+    if chunks <= 1 {
         return pair_chunk(
             kernel,
             inp,
             0,
             &mut hist.data,
             &mut hist.touching,
-            Target::Sums(&mut sums),
+            &mut sums,
+            0,
             &mut blocks[0],
         );
     }
-    if out.len() != n {
-        out.resize(n, Output::default());
+    if split.n != nb || split.bounds.len() != chunks.clamp(1, nb.max(1)) + 1 {
+        split.plan(nb, chunks, None);
     }
-    let batch = batch.max(1);
-    let chunks = n.div_ceil(batch).max(1);
-    if blocks.len() < chunks {
-        blocks.resize_with(chunks, || Block::new(hist.stride));
+    split.update(inp.pairs);
+    split.snapshot(&hist.data, &hist.touching);
+    let count = split.seg.len() - 1;
+    if blocks.len() < count {
+        blocks.resize_with(count, || Block::new(hist.stride));
     }
-    hist.data
-        .par_chunks_mut(batch)
-        .zip(hist.touching.par_chunks_mut(batch))
-        .zip(out.par_chunks_mut(batch))
-        .zip(blocks.par_iter_mut())
-        .enumerate()
-        .map(|(c, (((data, touching), out), block))| {
-            pair_chunk(
-                kernel,
-                inp,
-                c * batch,
-                data,
-                touching,
-                Target::Slots(out),
-                block,
-            )
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .fold(Worst::default(), Worst::then)
+    let mut parts = Vec::with_capacity(count);
+    let (mut data, mut touching) = (&mut hist.data[..], &mut hist.touching[..]);
+    let Sums {
+        mut force,
+        mut torque,
+        mut spin,
+    } = sums;
+    for c in 0..count {
+        let w = split.seg[c + 1] - split.seg[c];
+        let (d, t) = (take_front(&mut data, w), take_front(&mut touching, w));
+        let b = split.bounds[c + 1] - split.bounds[c];
+        let s = Sums {
+            force: force.take_front(b),
+            torque: torque.take_front(b),
+            spin: take_front(&mut spin, b),
+        };
+        parts.push((d, t, s));
+    }
+    let split = &*split;
+    let parts: Vec<_> = parts.into_iter().zip(blocks.iter_mut()).collect();
+    team.map(crate::team::STAGE_PAIRS, parts, &|c,
+                                                (
+        (data, touching, mut s),
+        block,
+    ): (
+        _,
+        &mut Box<Block>,
+    )| {
+        let lo = split.bounds[c];
+        foreign_pairs(
+            kernel,
+            inp,
+            &split.foreign[c],
+            &split.prev[c],
+            &mut s,
+            lo,
+            block,
+        );
+        pair_chunk(kernel, inp, split.seg[c], data, touching, &mut s, lo, block)
+    })
+    .into_iter()
+    .fold(Worst::default(), Worst::then)
 }
 
-/// Where a chunk's outputs go.
-enum Target<'s, 'a> {
-    /// Added to the particles' sums (one chunk only).
-    Sums(&'s mut Sums<'a>),
-    /// Kept per pair, indexed like the chunk's slice of the list.
-    Slots(&'s mut [Output]),
-}
-
-/// Runs the kernel over a full (or last) block and stores its results.
+/// Runs the kernel over a full (or last) block of pairs listed from `first` on, keeps
+/// their history and adds their outputs to the sums of beads `lo..lo + sums.spin.len()`
+/// (i is always one of them; j where it is).
 #[inline(always)]
 fn flush<K: Kernel>(
     kernel: &K,
     ctx: &PartContext<'_>,
     b: &mut Block,
     data: &mut [History],
-    out: &mut Target<'_, '_>,
+    first: usize,
+    s: &mut Sums<'_>,
+    lo: usize,
 ) {
     kernel.run(ctx, b);
-    match out {
-        Target::Sums(s) => {
-            // cut to one length, so that each index is checked once
-            let n = s.spin.len();
-            let (mut force, mut torque) = (s.force.cut(n), s.torque.cut(n));
-            let spin = &mut s.spin[..n];
-            for q in 0..b.len {
-                let o = b.output(q);
-                let (i, j) = (b.i[q] as usize, b.j[q] as usize);
-                force.add(i, o.force);
-                force.sub(j, o.force);
-                torque.add(i, o.torque_i);
-                torque.add(j, o.torque_j);
-                spin[i] += o.spin_i;
-                spin[j] += o.spin_j;
-                b.history_into(q, &mut data[b.slot[q] as usize]);
-            }
+    // cut to one length, so that each index is checked once
+    let n = s.spin.len();
+    let (mut force, mut torque) = (s.force.cut(n), s.torque.cut(n));
+    let spin = &mut s.spin[..n];
+    for q in 0..b.len {
+        let o = b.output(q);
+        let (i, j) = (b.i[q] as usize - lo, (b.j[q] as usize).wrapping_sub(lo));
+        force.add(i, o.force);
+        torque.add(i, o.torque_i);
+        spin[i] += o.spin_i;
+        // j > i, so j is below lo + n unless it belongs to a later chunk
+        if j < n {
+            force.sub(j, o.force);
+            torque.add(j, o.torque_j);
+            spin[j] += o.spin_j;
         }
-        Target::Slots(slots) => {
-            for q in 0..b.len {
-                let k = b.slot[q] as usize;
-                slots[k] = b.output(q);
-                b.history_into(q, &mut data[k]);
+        b.history_into(q, &mut data[b.slot[q] as usize - first]);
+    }
+    b.len = 0;
+}
+
+/// A chunk's foreign pairs (`ks`; `prev`: the history of those that touched last step,
+/// by place in `ks`): those that touch get the kernel, and the j side of the output is
+/// added to the chunk's beads (from `lo`); the history is kept by the chunk that owns the
+/// pair.
+fn foreign_pairs<K: Kernel>(
+    kernel: &K,
+    inp: &PairInputs<'_>,
+    ks: &[u32],
+    prev: &[(u32, History)],
+    s: &mut Sums<'_>,
+    lo: usize,
+    block: &mut Block,
+) {
+    let params = inp.ctx.pairs;
+    let beads = Beads::of(inp);
+    block.len = 0;
+    let run = |b: &mut Block, s: &mut Sums<'_>| {
+        kernel.run(&inp.ctx, b);
+        for q in 0..b.len {
+            let o = b.output(q);
+            let j = b.j[q] as usize - lo;
+            s.force.sub(j, o.force);
+            s.torque.add(j, o.torque_j);
+            s.spin[j] += o.spin_j;
+        }
+        b.len = 0;
+    };
+    let none = [0.0; crate::contact::MAX_HISTORY];
+    let mut p = 0usize;
+    for (m, &k) in (0u32..).zip(ks) {
+        let [i, j] = inp.pairs[k as usize];
+        if let Some(g) = touching_pair(&beads, inp.materials, i, j) {
+            while p < prev.len() && prev[p].0 < m {
+                p += 1;
+            }
+            let hist = match prev.get(p) {
+                Some((q, h)) if *q == m => h,
+                _ => &none,
+            };
+            block.push(m, &g, &params[g.pair as usize], hist);
+            if block.is_full() {
+                run(block, s);
             }
         }
     }
-    b.len = 0;
+    run(block, s);
+}
+
+/// The per-bead arrays the pair loops read, each cut to the bead count, so that each
+/// index is checked once.
+#[derive(Clone, Copy)]
+struct Beads<'a> {
+    pos: Vec3sRef<'a>,
+    vel: Vec3sRef<'a>,
+    omega: Vec3sRef<'a>,
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [MaterialId],
+}
+
+impl<'a> Beads<'a> {
+    #[inline(always)]
+    fn of(inp: &PairInputs<'a>) -> Self {
+        let nb = inp.radius.len();
+        Beads {
+            pos: inp.pos.cut(nb),
+            vel: inp.vel.cut(nb),
+            omega: inp.omega.cut(nb),
+            radius: &inp.radius[..nb],
+            mass: &inp.mass[..nb],
+            material: &inp.material[..nb],
+        }
+    }
+}
+
+/// The contact geometry of pair (i, j) if it touches.
+#[inline(always)]
+fn touching_pair(b: &Beads<'_>, materials: &MaterialTable, i: u32, j: u32) -> Option<Geometry> {
+    let (iu, ju) = (i as usize, j as usize);
+    let d = b.pos.get(ju) - b.pos.get(iu);
+    let (ri, rj) = (b.radius[iu], b.radius[ju]);
+    let rs = ri + rj;
+    let dist2 = d.norm_squared();
+    if !(dist2 < rs * rs && dist2 > 0.0) {
+        return None;
+    }
+    let dist = dist2.sqrt();
+    let n = d * (1.0 / dist);
+    let vrel =
+        b.vel.get(iu) - b.vel.get(ju) + (b.omega.get(iu) * ri + b.omega.get(ju) * rj).cross(&n);
+    let overlap = rs - dist;
+    let (mi, mj) = (b.mass[iu], b.mass[ju]);
+    let pair = materials.pair_index(b.material[iu], b.material[ju]);
+    Some(Geometry::new(
+        i,
+        j,
+        false,
+        pair,
+        n,
+        overlap,
+        ri * rj / rs,
+        mi * mj / (mi + mj),
+        ri,
+        rj,
+        vrel,
+    ))
 }
 
 /// Listed pairs per pre-scan ([`touch_flags`]).
@@ -321,7 +398,9 @@ fn touch_flags(
     }
 }
 
-/// Pairs `first..first + data.len()` of the list.
+/// Pairs `first..first + data.len()` of the list, whose i are beads of the chunk that
+/// starts at bead `lo` (with `sums`).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_chunk<K: Kernel>(
     kernel: &K,
@@ -329,14 +408,12 @@ fn pair_chunk<K: Kernel>(
     first: usize,
     data: &mut [History],
     touching: &mut [bool],
-    mut out: Target<'_, '_>,
+    sums: &mut Sums<'_>,
+    lo: usize,
     block: &mut Block,
 ) -> Worst {
-    // every per-bead array cut to one length, so that each index is checked once
-    let nb = inp.radius.len();
-    let (pos, vel, omega) = (inp.pos.cut(nb), inp.vel.cut(nb), inp.omega.cut(nb));
-    let (radius, mass) = (&inp.radius[..nb], &inp.mass[..nb]);
-    let (material, id) = (&inp.material[..nb], &inp.id[..nb]);
+    let beads = Beads::of(inp);
+    let id = &inp.id[..beads.radius.len()];
     let params = inp.ctx.pairs;
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
@@ -349,8 +426,8 @@ fn pair_chunk<K: Kernel>(
             isa,
             &pairs[base..end],
             &touching[base..end],
-            pos,
-            radius,
+            beads.pos,
+            beads.radius,
             &mut visit,
         );
         // only the pairs that touch or touched: most listed pairs do not (in the drive
@@ -361,37 +438,12 @@ fn pair_chunk<K: Kernel>(
                 let k = base + 64 * w + word.trailing_zeros() as usize;
                 word &= word - 1;
                 let [i, j] = pairs[k];
-                let (iu, ju) = (i as usize, j as usize);
-                let d = pos.get(ju) - pos.get(iu);
-                let (ri, rj) = (radius[iu], radius[ju]);
-                let rs = ri + rj;
-                let dist2 = d.norm_squared();
-                if dist2 < rs * rs && dist2 > 0.0 {
-                    let dist = dist2.sqrt();
-                    let n = d * (1.0 / dist);
-                    let vrel = vel.get(iu) - vel.get(ju)
-                        + (omega.get(iu) * ri + omega.get(ju) * rj).cross(&n);
-                    let overlap = rs - dist;
-                    let (mi, mj) = (mass[iu], mass[ju]);
-                    let pair = inp.materials.pair_index(material[iu], material[ju]);
-                    let g = Geometry::new(
-                        i,
-                        j,
-                        false,
-                        pair,
-                        n,
-                        overlap,
-                        ri * rj / rs,
-                        mi * mj / (mi + mj),
-                        ri,
-                        rj,
-                        vrel,
-                    );
-                    block.push(k as u32, &g, &params[pair as usize], &data[k]);
+                if let Some(g) = touching_pair(&beads, inp.materials, i, j) {
+                    block.push((first + k) as u32, &g, &params[g.pair as usize], &data[k]);
                     touching[k] = true;
-                    worst.see(overlap, ri.min(rj), id[iu]);
+                    worst.see(g.overlap, g.r_i.min(g.r_j), id[i as usize]);
                     if block.is_full() {
-                        flush(kernel, &inp.ctx, block, data, &mut out);
+                        flush(kernel, &inp.ctx, block, data, first, sums, lo);
                     }
                 } else {
                     // touched last step (else it would not be visited)
@@ -401,27 +453,13 @@ fn pair_chunk<K: Kernel>(
             }
         }
     }
-    flush(kernel, &inp.ctx, block, data, &mut out);
+    flush(kernel, &inp.ctx, block, data, first, sums, lo);
     worst
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn adjacency_lists_each_particles_pairs_in_list_order() {
-        let pairs = [[0, 1], [0, 3], [1, 2], [1, 3], [2, 3]];
-        let mut a = Adjacency::default();
-        a.build(4, &pairs);
-        // entry = pair index * 2, plus 1 where the particle is the pair's j
-        assert_eq!(a.of(0), &[0, 2]);
-        assert_eq!(a.of(1), &[1, 4, 6]);
-        assert_eq!(a.of(3), &[3, 7, 9]);
-        let mut none = Adjacency::default();
-        none.build(3, &[]);
-        assert!(none.of(2).is_empty());
-    }
 
     #[test]
     fn touch_flags_pick_the_touching_and_the_touched_at_every_width() {

@@ -6,6 +6,7 @@
 use crate::contact::isa::Isa;
 use crate::particles::Particles;
 use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
+use crate::team::Team;
 use crate::Vec3;
 
 /// omega after a half kick of h with torque t and spin resistance m, for inverse inertia
@@ -232,14 +233,16 @@ fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool {
 /// First half with the neighbour-list check fused in: kicks and drifts every particle,
 /// zeroes its force, torque and spin resistance for the next evaluation, and returns
 /// whether one has moved more than sqrt(lim2) from `ref_pos` (not checked when `ref_pos`
-/// is not one per particle). Threads take `chunks` contiguous chunks;
-/// each particle is computed alone, so the result does not depend on them.
+/// is not one per particle). Thread c takes beads `bounds[c]..bounds[c + 1]` (one
+/// chunk: this thread); each particle is computed alone, so the result does not depend
+/// on them.
 pub fn first_half_moved(
     p: &mut Particles,
     dt: f64,
     ref_pos: &Vec3s,
     lim2: f64,
-    chunks: usize,
+    team: &Team,
+    bounds: &[usize],
 ) -> bool {
     let Particles {
         pos,
@@ -254,7 +257,7 @@ pub fn first_half_moved(
     } = p;
     let n = pos.len();
     let check = ref_pos.len() == n;
-    let chunks = chunks.clamp(1, n.max(1));
+    let count = bounds.len().max(2) - 1;
     // the chunk from bead `a` on: the same on one thread and on several
     let run = |a: usize,
                pos: Vec3sMut<'_>,
@@ -279,7 +282,7 @@ pub fn first_half_moved(
         };
         first_half_widest(Isa::detected(), b, dt, lim2)
     };
-    if chunks == 1 {
+    if count == 1 || bounds[count] != n {
         return run(
             0,
             pos.view_mut(),
@@ -290,19 +293,37 @@ pub fn first_half_moved(
             spin_resist,
         );
     }
-    use rayon::prelude::*;
-    let len = n.div_ceil(chunks).max(1);
-    pos.par_chunks_mut(len)
-        .zip(vel.par_chunks_mut(len))
-        .zip(omega.par_chunks_mut(len))
-        .zip(force.par_chunks_mut(len))
-        .zip(torque.par_chunks_mut(len))
-        .zip(spin_resist.par_chunks_mut(len))
-        .enumerate()
-        .map(|(c, (((((pos, vel), omega), force), torque), spin))| {
-            run(c * len, pos, vel, omega, force, torque, spin)
-        })
-        .reduce(|| false, |a, b| a || b)
+    let mut parts = Vec::with_capacity(count);
+    let (mut pos, mut vel, mut omega, mut force, mut torque) = (
+        pos.view_mut(),
+        vel.view_mut(),
+        omega.view_mut(),
+        force.view_mut(),
+        torque.view_mut(),
+    );
+    let mut spin = &mut spin_resist[..];
+    for w in bounds.windows(2) {
+        let len = w[1] - w[0];
+        parts.push((
+            (
+                pos.take_front(len),
+                vel.take_front(len),
+                omega.take_front(len),
+            ),
+            (force.take_front(len), torque.take_front(len)),
+            crate::soa::take_front(&mut spin, len),
+        ));
+    }
+    team.map(crate::team::STAGE_FIRST, parts, &|c,
+                                                (
+        (pos, vel, omega),
+        (force, torque),
+        spin,
+    )| {
+        run(bounds[c], pos, vel, omega, force, torque, spin)
+    })
+    .into_iter()
+    .any(|m| m)
 }
 
 /// Second half: v += F dt/2m with the new forces. Returns the first particle whose

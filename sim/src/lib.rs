@@ -5,6 +5,7 @@
 //! The engine works in SI units throughout and never parses files: the host turns configs
 //! into the types here. Start with [`SimulationBuilder`].
 
+pub mod alloc;
 pub mod bead_pass;
 pub mod builder;
 pub mod checkpoint;
@@ -25,6 +26,8 @@ pub mod reorder;
 pub mod sanity;
 pub mod simulation;
 pub mod soa;
+pub mod split;
+pub mod team;
 pub mod timestep;
 pub mod wall;
 pub mod world;

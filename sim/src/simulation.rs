@@ -4,14 +4,14 @@
 //! -> one pass per bead (wall contacts, sums, second kick) -> body forces -> state check
 //! -> observers.
 
-use crate::bead_pass::{self, BeadInputs, ChunkScratch};
+use crate::bead_pass::{self, BeadInputs, ChunkScratch, WallContacts};
 use crate::checkpoint::State;
 use crate::contact::hertz_mindlin_type_a::HertzMindlinTypeA;
-use crate::contact::kernel::{Fused, Generic, Kernel, Output};
+use crate::contact::kernel::{Fused, Generic, Kernel};
 use crate::contact::{ContactModel, PartContext};
 use crate::error::SimError;
-use crate::gather::{self, Adjacency, PairInputs, DEFAULT_BATCH};
-use crate::history::{remap_pairs, renumber_pairs, PairHistory, WallHistory};
+use crate::gather::{self, PairInputs};
+use crate::history::{remap_pairs, renumber_pairs, PairHistory};
 use crate::hooks::{BodyForce, Observer};
 use crate::insertion::Inserter;
 use crate::integrate;
@@ -19,15 +19,21 @@ use crate::neighbor::NeighborList;
 use crate::pipeline::{Stage, StageTimers};
 use crate::reorder;
 use crate::sanity::{self, Limits};
+use crate::split::Split;
+use crate::team::Team;
 use crate::timestep::ResolvedStep;
 use crate::world::{Removal, World};
 use std::time::Instant;
 
-/// Beds smaller than this step on one thread even when threads are given: below it the
-/// threads' hand-offs cost more than they save (the paper's 1500 beads ran 1.9x slower
-/// on two threads than on one, see docs/PERFORMANCE.md). A stretch of steps that starts
-/// below it stays on one thread to its end.
-pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+/// Beds smaller than this step on one thread even when threads are given. A step hands
+/// work to the team three times (about 0.8 µs each on this 2-vCPU machine) and one
+/// thread spends some 35 ns per bead per step, so from a few hundred beads on two
+/// threads pay: 750 beads ran 1.1-1.35x faster on two (see docs/PERFORMANCE.md,
+/// "Threads"). A stretch of steps that starts below it stays on one thread to its end.
+pub const PARALLEL_MIN_PARTICLES: usize = 512;
+
+/// Steps between two rebalancings of the threads' shares of the beads.
+const REBALANCE_STEPS: u64 = 500;
 
 pub struct Simulation {
     world: World,
@@ -36,11 +42,12 @@ pub struct Simulation {
     pair_hist: PairHistory,
     pair_spare: PairHistory,
     old_pairs: Vec<[u32; 2]>,
-    /// Each listed pair's contact output of this step (valid where it touches).
-    pair_out: Vec<Output>,
     pair_blocks: Vec<Box<crate::contact::kernel::Block>>,
-    adjacency: Adjacency,
-    /// The adjacency no longer matches the pair list.
+    /// How the beads and the pair list are shared among threads.
+    split: Split,
+    /// Per parallel stage, each thread's time in it since the last rebalance (s).
+    busy: Vec<Vec<f64>>,
+    /// The pair list has changed since the near-wall sets and the split were made.
     adj_dirty: bool,
     /// Per bead, the walls it may touch; made again when `near_dirty` or a body has
     /// moved too far from `near_disp`.
@@ -56,21 +63,20 @@ pub struct Simulation {
     order: Vec<u32>,
     order_map: Vec<u32>,
     order_cells: Vec<u32>,
-    wall_hist: WallHistory,
-    wall_spare: WallHistory,
+    walls: WallContacts,
     bead_scratch: Vec<ChunkScratch>,
     body_state: Vec<(crate::Vec3, crate::Vec3)>,
     /// Whether a bead was past a sink at the end of the last step (None: unknown).
     sink_hint: Option<bool>,
-    /// Pairs per parallel chunk (0: split evenly over the threads).
-    batch: usize,
+    /// Beds of at least this many beads are split among the threads.
+    parallel_min: usize,
     inserters: Vec<Inserter>,
     body_forces: Vec<Box<dyn BodyForce>>,
     observers: Vec<Box<dyn Observer>>,
     limits: Limits,
     step_info: ResolvedStep,
     timers: StageTimers,
-    pool: std::sync::Arc<rayon::ThreadPool>,
+    team: std::sync::Arc<Team>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -95,10 +101,7 @@ impl Simulation {
         step_info: ResolvedStep,
         threads: usize,
     ) -> Result<Self, SimError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()
-            .map_err(|e| SimError::invalid("threads", e.to_string()))?;
+        let team = Team::new(threads).map_err(|e| SimError::invalid("threads", e.to_string()))?;
         let stride = model.history_len();
         Ok(Simulation {
             world,
@@ -107,9 +110,9 @@ impl Simulation {
             pair_hist: PairHistory::new(stride),
             pair_spare: PairHistory::new(stride),
             old_pairs: Vec::new(),
-            pair_out: Vec::new(),
             pair_blocks: Vec::new(),
-            adjacency: Adjacency::default(),
+            split: Split::default(),
+            busy: Vec::new(),
             adj_dirty: true,
             near: Vec::new(),
             near_beads: Vec::new(),
@@ -120,24 +123,23 @@ impl Simulation {
             order: Vec::new(),
             order_map: Vec::new(),
             order_cells: Vec::new(),
-            wall_hist: WallHistory::new(stride),
-            wall_spare: WallHistory::new(stride),
+            walls: WallContacts::new(stride),
             bead_scratch: Vec::new(),
             body_state: Vec::new(),
             sink_hint: None,
-            batch: 0,
+            parallel_min: PARALLEL_MIN_PARTICLES,
             inserters,
             body_forces: Vec::new(),
             observers: Vec::new(),
             limits,
             step_info,
             timers: StageTimers::default(),
-            pool: std::sync::Arc::new(pool),
+            team: std::sync::Arc::new(team),
         })
     }
 
-    pub(crate) fn set_batch(&mut self, batch: usize) {
-        self.batch = batch;
+    pub(crate) fn set_parallel_min(&mut self, beads: usize) {
+        self.parallel_min = beads;
     }
 
     pub(crate) fn set_spatial_sort(&mut self, on: bool) {
@@ -162,7 +164,7 @@ impl Simulation {
             bodies: self.world.bodies.iter().map(|b| (b.disp, b.vel)).collect(),
             neighbors: self.neighbors.clone(),
             pair_history: self.pair_hist.clone(),
-            wall_history: self.wall_hist.clone(),
+            wall_history: self.walls.to_history(&self.bead_scratch),
             inserters: self.inserters.clone(),
         }
     }
@@ -195,7 +197,7 @@ impl Simulation {
             self.neighbors.invalidate();
         }
         self.pair_hist = s.pair_history;
-        self.wall_hist = s.wall_history;
+        self.walls.set(s.wall_history);
         self.inserters = s.inserters;
         self.adj_dirty = true;
         self.sink_hint = None;
@@ -231,7 +233,7 @@ impl Simulation {
     }
 
     pub fn threads(&self) -> usize {
-        self.pool.current_num_threads()
+        self.team.threads()
     }
 
     pub fn inserters(&self) -> &[Inserter] {
@@ -251,7 +253,7 @@ impl Simulation {
     pub fn contact_counts(&self) -> (usize, usize) {
         (
             self.pair_hist.touching.iter().filter(|t| **t).count(),
-            self.wall_hist.keys.len(),
+            self.walls.len(&self.bead_scratch),
         )
     }
 
@@ -268,9 +270,9 @@ impl Simulation {
         std::mem::take(&mut self.observers)
     }
 
-    /// Runs `n` steps (on the pool for the whole batch, when there are threads).
+    /// Runs `n` steps (the team hot throughout, when there are threads).
     pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
-        self.on_pool(|s| {
+        self.on_team(|s| {
             for _ in 0..n {
                 s.step_inner()?;
             }
@@ -278,10 +280,10 @@ impl Simulation {
         })
     }
 
-    /// Runs until the world time reaches `t` (to within half a step); the whole batch
-    /// runs on the pool, so its workers stay awake between the parallel stages.
+    /// Runs until the world time reaches `t` (to within half a step), the team's
+    /// threads kept awake between the parallel stages throughout.
     pub fn run_until(&mut self, t: f64) -> Result<(), SimError> {
-        self.on_pool(|s| {
+        self.on_team(|s| {
             while s.world.time + 0.5 * s.world.dt < t {
                 s.step_inner()?;
             }
@@ -290,48 +292,29 @@ impl Simulation {
     }
 
     /// One time step. Prefer [`Simulation::run_until`] or [`Simulation::run_steps`] for
-    /// many steps with threads: entering the pool costs about as much as a small step.
+    /// many steps with threads: between calls the team's threads may fall asleep.
     pub fn step(&mut self) -> Result<(), SimError> {
-        self.on_pool(|s| s.step_inner())
+        self.on_team(|s| s.step_inner())
     }
 
-    /// Runs `f` on the pool with the other workers kept awake: each spins on
-    /// `rayon::yield_now`, taking a chunk the moment one is offered. A parallel stage
-    /// here lasts tens of microseconds, about what waking a sleeping worker costs, so
-    /// without this two threads were slower than one (measured 2.5x).
-    fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
-        let threads = self.pool.current_num_threads();
-        let small = self.world.particles.len() < PARALLEL_MIN_PARTICLES && self.batch == 0;
-        if threads <= 1 || small || self.pool.current_thread_index().is_some() {
+    /// Runs `f` with the team hot (its threads spinning between stages) when the bed is
+    /// large enough to be split. A parallel stage here lasts a few to tens of
+    /// microseconds, less than waking a sleeping thread takes.
+    fn on_team<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        let small = self.world.particles.len() < self.parallel_min;
+        if self.team.threads() <= 1 || small || self.team.is_hot() {
             return f(self);
         }
-        let pool = std::sync::Arc::clone(&self.pool);
-        pool.install(|| {
-            let done = std::sync::atomic::AtomicBool::new(false);
-            rayon::scope(|s| {
-                for _ in 1..threads {
-                    s.spawn(|_| {
-                        while !done.load(std::sync::atomic::Ordering::Acquire) {
-                            if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                                std::hint::spin_loop();
-                            }
-                        }
-                    });
-                }
-                let r = f(self);
-                done.store(true, std::sync::atomic::Ordering::Release);
-                r
-            })
-        })
+        let team = std::sync::Arc::clone(&self.team);
+        let _hot = team.stretch();
+        f(self)
     }
 
     /// Chunks to split the per-bead stages into: one per thread for beds large enough
-    /// that splitting pays (results do not depend on it).
+    /// that splitting pays, within a stretch of steps (results do not depend on it).
     fn chunks(&self, n: usize) -> usize {
-        let t = self.pool.current_num_threads();
-        // only on the pool: outside it rayon would use its global pool
-        let on_pool = self.pool.current_thread_index().is_some();
-        if t > 1 && on_pool && (n >= PARALLEL_MIN_PARTICLES || self.batch > 0) {
+        let t = self.team.threads();
+        if t > 1 && self.team.is_hot() && n >= self.parallel_min {
             t
         } else {
             1
@@ -354,12 +337,20 @@ impl Simulation {
         let dt = self.world.dt;
         let n = self.world.particles.len();
         let chunks = self.chunks(n);
+        // the threads' shares of the beads follow their measured times
+        let rebalance = chunks > 1 && self.world.step.is_multiple_of(REBALANCE_STEPS);
+        if rebalance {
+            self.team.take_busy(&mut self.busy);
+        }
+        self.split
+            .plan(n, chunks, rebalance.then_some(self.busy.as_slice()));
         let moved = integrate::first_half_moved(
             &mut self.world.particles,
             dt,
             self.neighbors.ref_pos(),
             self.neighbors.move_limit2(),
-            chunks,
+            &self.team,
+            self.split.bounds(),
         );
         t = self.timers.add(Stage::IntegrateFirst, t);
 
@@ -383,7 +374,7 @@ impl Simulation {
             self.adj_dirty = true;
         }
         if self.adj_dirty {
-            self.adjacency.build(n, &self.neighbors.pairs);
+            self.split.invalidate();
             self.adj_dirty = false;
             self.near_dirty = true;
         }
@@ -422,12 +413,6 @@ impl Simulation {
             dt,
             pairs: self.world.materials.params(),
         };
-        let npairs = self.neighbors.pairs.len();
-        let batch = if self.batch > 0 {
-            self.batch
-        } else {
-            npairs.div_ceil(chunks).max(DEFAULT_BATCH)
-        };
         let (pin, sums) = PairInputs::split(
             &mut self.world.particles,
             &self.world.materials,
@@ -438,10 +423,11 @@ impl Simulation {
             kernel,
             &pin,
             &mut self.pair_hist,
-            &mut self.pair_out,
+            &mut self.split,
             &mut self.pair_blocks,
-            batch,
-            (chunks == 1).then_some(sums),
+            &self.team,
+            chunks,
+            sums,
         );
         t = self.timers.add(Stage::PairContacts, t);
 
@@ -455,23 +441,18 @@ impl Simulation {
             bodies: &self.body_state,
             sinks: &self.world.sinks,
             gravity: self.world.gravity,
-            adjacency: &self.adjacency,
-            touching: &self.pair_hist.touching,
-            pair_out: &self.pair_out,
-            old_walls: &self.wall_hist,
             near: &self.near,
             near_beads: &self.near_beads,
-            summed: chunks == 1,
             kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
         };
         let found = bead_pass::run(
             &inputs,
             &mut self.world.particles,
             &mut self.bead_scratch,
-            chunks,
-            &mut self.wall_spare,
+            &self.team,
+            self.split.bounds(),
+            &mut self.walls,
         );
-        std::mem::swap(&mut self.wall_hist, &mut self.wall_spare);
         self.sink_hint = Some(found.past_sink);
         t = self.timers.add(Stage::WallContacts, t);
 
@@ -528,7 +509,9 @@ impl Simulation {
                 model.mirror_history(h);
             },
         );
-        self.wall_hist.renumber(&self.order_map);
+        self.walls
+            .join(&self.bead_scratch)
+            .renumber(&self.order_map);
         self.adj_dirty = true;
     }
 
@@ -558,7 +541,7 @@ impl Simulation {
             if let Some(mask) = remove {
                 let map = w.particles.retain_mask(&mask);
                 remap_pairs(&mut self.neighbors.pairs, &mut self.pair_hist, &map);
-                self.wall_hist.remap(&map);
+                self.walls.join(&self.bead_scratch).remap(&map);
                 self.neighbors.invalidate();
                 self.adj_dirty = true;
             }

@@ -5,7 +5,6 @@
 //! of vectors, the same bytes as a `Vec<Vec3>`, so checkpoints do not change.
 
 use crate::Vec3;
-use rayon::prelude::*;
 
 /// Vectors by component; the three arrays always have the same length.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -136,14 +135,11 @@ impl Vec3s {
     }
 
     /// Writable views of consecutive chunks of `len` vectors, for threads.
-    pub fn par_chunks_mut(
-        &mut self,
-        len: usize,
-    ) -> impl IndexedParallelIterator<Item = Vec3sMut<'_>> {
+    pub fn chunks_mut(&mut self, len: usize) -> impl Iterator<Item = Vec3sMut<'_>> {
         self.x
-            .par_chunks_mut(len)
-            .zip(self.y.par_chunks_mut(len))
-            .zip(self.z.par_chunks_mut(len))
+            .chunks_mut(len)
+            .zip(self.y.chunks_mut(len))
+            .zip(self.z.chunks_mut(len))
             .map(|((x, y), z)| Vec3sMut { x, y, z })
     }
 }
@@ -218,6 +214,13 @@ impl<'a> Vec3sRef<'a> {
     }
 }
 
+/// The first `n` values of `v`, which keeps the rest.
+pub fn take_front<'a, T>(v: &mut &'a mut [T], n: usize) -> &'a mut [T] {
+    let (head, rest) = std::mem::take(v).split_at_mut(n);
+    *v = rest;
+    head
+}
+
 /// A writable view of some consecutive vectors.
 #[derive(Debug)]
 pub struct Vec3sMut<'a> {
@@ -270,6 +273,15 @@ impl<'a> Vec3sMut<'a> {
             x: &mut self.x[..n],
             y: &mut self.y[..n],
             z: &mut self.z[..n],
+        }
+    }
+
+    /// The first `n` vectors, for as long as these; `self` keeps the rest.
+    pub fn take_front(&mut self, n: usize) -> Vec3sMut<'a> {
+        Vec3sMut {
+            x: take_front(&mut self.x, n),
+            y: take_front(&mut self.y, n),
+            z: take_front(&mut self.z, n),
         }
     }
 

@@ -57,7 +57,9 @@ fn trough_case_with(threads: usize, seed: u64, short_cuts: bool) -> Simulation {
         attempts: 1000,
     });
     b.time_step(TimeStep::Fixed(1.51e-6));
-    b.threads(threads).batch_size(16).short_cuts(short_cuts);
+    b.threads(threads)
+        .parallel_min_beads(0)
+        .short_cuts(short_cuts);
     b.build().expect("valid")
 }
 

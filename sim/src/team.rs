@@ -1,0 +1,415 @@
+//! A fixed team of threads for the engine's parallel stages. Part c of every stage runs
+//! on thread c (part 0 on the caller), so each thread works on the same beads from stage
+//! to stage and step to step, and they stay in its core's cache. While a stretch of steps
+//! runs the other threads spin between stages (the team is "hot"); otherwise they sleep.
+//!
+//! Why not rayon: on the paper's 1500 beads a stage lasts a few to some tens of
+//! microseconds. Through `rayon` (a worker spinning on `yield_now`, stealing each stage's
+//! second half) two threads were slower than one in every stage, the perfectly parallel
+//! first kick included (14 µs a step against 9.6), since a stolen job starts late and
+//! its caller waits in `sched_yield`; and a chunk is not bound to a thread. Here a stage
+//! is handed over by one store and one load per thread (see docs/PERFORMANCE.md,
+//! "Threads").
+
+// The hand-over passes a pointer to a job on the caller's stack, as rayon's `join` does;
+// the caller waits until every thread has finished with it before the job goes away.
+#![allow(unsafe_code)]
+
+use std::cell::UnsafeCell;
+use std::panic::{self, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread::{self, JoinHandle};
+
+/// Stages whose times a team keeps apart.
+pub const STAGES: usize = 4;
+/// The engine's parallel stages, as [`Team::map`] is told them.
+pub const STAGE_FIRST: usize = 0;
+pub const STAGE_PAIRS: usize = 1;
+pub const STAGE_BEADS: usize = 2;
+
+/// Spins of an idle thread (outside a stretch of steps) before it sleeps: some
+/// milliseconds, so that steps called one by one still find it awake.
+const IDLE_SPINS: u32 = 20_000;
+
+/// A posted part: the job, and the function that runs part `c` of it.
+#[derive(Clone, Copy)]
+struct Task {
+    job: *const (),
+    run: unsafe fn(*const (), usize),
+}
+
+/// One thread's mailbox, on its own cache lines.
+#[repr(align(128))]
+struct Seat {
+    /// Number of the last task posted to the thread, and of the last it finished.
+    posted: AtomicU64,
+    finished: AtomicU64,
+    task: UnsafeCell<Option<Task>>,
+    sleeping: AtomicBool,
+}
+
+// SAFETY: `task` is written only by the team's owner, before it raises `posted` and
+// while `finished` equals `posted` (the thread is not reading it); the thread reads it
+// only after seeing the raised `posted` and before raising `finished`. The release and
+// acquire operations on those counters order every access, so no two ever overlap. The
+// job behind the pointer is `Sync` (see `Team::map`).
+unsafe impl Sync for Seat {}
+// SAFETY: as above; the pointer is only followed under that protocol.
+unsafe impl Send for Seat {}
+
+struct Shared {
+    seats: Vec<Seat>,
+    hot: AtomicBool,
+    quit: AtomicBool,
+}
+
+/// The threads of a simulation: the caller plus `threads - 1` workers.
+pub struct Team {
+    shared: Arc<Shared>,
+    workers: Vec<JoinHandle<()>>,
+    /// Nanoseconds spent in part c of stage s since [`Team::take_busy`], at
+    /// `s * threads + c`.
+    busy: Vec<AtomicU64>,
+}
+
+impl std::fmt::Debug for Team {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Team")
+            .field("threads", &self.threads())
+            .finish()
+    }
+}
+
+impl Team {
+    /// A team of `threads` threads (at least one: the caller).
+    pub fn new(threads: usize) -> std::io::Result<Self> {
+        let extra = threads.max(1) - 1;
+        let shared = Arc::new(Shared {
+            seats: (0..extra)
+                .map(|_| Seat {
+                    posted: AtomicU64::new(0),
+                    finished: AtomicU64::new(0),
+                    task: UnsafeCell::new(None),
+                    sleeping: AtomicBool::new(false),
+                })
+                .collect(),
+            hot: AtomicBool::new(false),
+            quit: AtomicBool::new(false),
+        });
+        let mut workers = Vec::with_capacity(extra);
+        for w in 0..extra {
+            let s = Arc::clone(&shared);
+            let spawned = thread::Builder::new()
+                .name(format!("sim-{}", w + 1))
+                .spawn(move || work(&s, w));
+            match spawned {
+                Ok(h) => workers.push(h),
+                Err(e) => {
+                    let team = Team {
+                        shared,
+                        workers,
+                        busy: Vec::new(),
+                    };
+                    drop(team);
+                    return Err(e);
+                }
+            }
+        }
+        let busy = (0..STAGES * (extra + 1))
+            .map(|_| AtomicU64::new(0))
+            .collect();
+        Ok(Team {
+            shared,
+            workers,
+            busy,
+        })
+    }
+
+    /// Seconds spent in each part of each stage (`out[s][c]`: stage s, part c, which is
+    /// thread c) since the last call.
+    pub fn take_busy(&self, out: &mut Vec<Vec<f64>>) {
+        let t = self.threads();
+        out.resize_with(STAGES, Vec::new);
+        for (o, b) in out.iter_mut().zip(self.busy.chunks(t)) {
+            o.clear();
+            o.extend(b.iter().map(|b| b.swap(0, Ordering::Relaxed) as f64 * 1e-9));
+        }
+    }
+
+    pub fn threads(&self) -> usize {
+        self.workers.len() + 1
+    }
+
+    /// Whether a stretch of steps is running (the workers spin between stages).
+    pub fn is_hot(&self) -> bool {
+        self.shared.hot.load(Ordering::Relaxed)
+    }
+
+    /// Keeps the workers spinning until the guard is dropped.
+    pub fn stretch(&self) -> Stretch<'_> {
+        self.shared.hot.store(true, Ordering::SeqCst);
+        for (seat, h) in self.shared.seats.iter().zip(&self.workers) {
+            if seat.sleeping.load(Ordering::SeqCst) {
+                h.thread().unpark();
+            }
+        }
+        Stretch(self)
+    }
+
+    /// Runs `f(c, parts[c])` for every part, part c on thread c (part 0 here; parts
+    /// beyond the team's threads here too, after it), and returns the results in part
+    /// order; the parts' times are added to `stage`'s (below [`STAGES`]; see
+    /// [`Team::take_busy`]). A panic in any part is raised here once all parts have
+    /// stopped.
+    pub fn map<P, R, F>(&self, stage: usize, parts: Vec<P>, f: &F) -> Vec<R>
+    where
+        P: Send,
+        R: Send,
+        F: Fn(usize, P) -> R + Sync,
+    {
+        let count = parts.len();
+        let posted = (count.max(1) - 1).min(self.workers.len());
+        if posted == 0 {
+            return parts
+                .into_iter()
+                .enumerate()
+                .map(|(c, p)| f(c, p))
+                .collect();
+        }
+        let job = Job {
+            parts: parts
+                .into_iter()
+                .map(|p| UnsafeCell::new(Some(p)))
+                .collect(),
+            out: (0..count).map(|_| UnsafeCell::new(None)).collect(),
+            f,
+        };
+        let ptr = std::ptr::from_ref(&job).cast::<()>();
+        let task = Task {
+            job: ptr,
+            run: run_part::<P, R, F>,
+        };
+        // waits for the workers when dropped, on every path out of here: they hold `ptr`
+        let wait = Wait {
+            shared: &self.shared,
+            posted,
+        };
+        for (seat, h) in self.shared.seats.iter().zip(&self.workers).take(posted) {
+            // SAFETY: the worker has finished its last task (every `map` waits for it),
+            // so it is not reading `task`; it reads it only after the store below.
+            unsafe { *seat.task.get() = Some(task) };
+            let n = seat.posted.load(Ordering::Relaxed) + 1;
+            seat.posted.store(n, Ordering::SeqCst);
+            if seat.sleeping.load(Ordering::SeqCst) {
+                h.thread().unpark();
+            }
+        }
+        for c in std::iter::once(0).chain(posted + 1..count) {
+            // SAFETY: `ptr` is `job`, alive here; parts 0 and those from `posted + 1` on
+            // are posted to no worker, so this thread alone runs them.
+            unsafe { run_part::<P, R, F>(ptr, c) };
+        }
+        drop(wait);
+        let mut out = Vec::with_capacity(count);
+        for (c, cell) in job.out.into_iter().enumerate() {
+            match cell.into_inner() {
+                Some((Ok(r), ns)) => {
+                    let t = self.threads();
+                    if let Some(b) = self.busy.get(stage * t + c).filter(|_| c < t) {
+                        b.fetch_add(ns, Ordering::Relaxed);
+                    }
+                    out.push(r);
+                }
+                Some((Err(p), _)) => panic::resume_unwind(p),
+                None => unreachable!("every part of a team job runs"),
+            }
+        }
+        out
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.shared.quit.store(true, Ordering::SeqCst);
+        for h in &self.workers {
+            h.thread().unpark();
+        }
+        for h in self.workers.drain(..) {
+            // a worker only ends by seeing `quit`; its panics are caught per part
+            let _ = h.join();
+        }
+    }
+}
+
+/// The team is hot while this lives.
+pub struct Stretch<'a>(&'a Team);
+
+impl Drop for Stretch<'_> {
+    fn drop(&mut self) {
+        self.0.shared.hot.store(false, Ordering::SeqCst);
+    }
+}
+
+/// A part's result (or its panic) and its time in nanoseconds.
+type Done<R> = (thread::Result<R>, u64);
+
+/// A stage handed to the team: its parts, their results, the function.
+struct Job<'f, P, R, F> {
+    parts: Vec<UnsafeCell<Option<P>>>,
+    /// Each part's result and how long it took (ns).
+    out: Vec<UnsafeCell<Option<Done<R>>>>,
+    f: &'f F,
+}
+
+/// Runs part `c` of the job behind `job`.
+///
+/// # Safety
+/// `job` must point to a live `Job<P, R, F>` with more than `c` parts, and no other
+/// thread may run part `c` of it.
+unsafe fn run_part<P, R, F: Fn(usize, P) -> R>(job: *const (), c: usize) {
+    // SAFETY: as the caller guarantees; part c's cells are this thread's alone.
+    let job = unsafe { &*job.cast::<Job<'_, P, R, F>>() };
+    let (part, out) = (&job.parts[c], &job.out[c]);
+    // SAFETY: part c's cells are touched by this thread only (see above)
+    if let Some(p) = unsafe { (*part.get()).take() } {
+        let t = std::time::Instant::now();
+        let r = panic::catch_unwind(AssertUnwindSafe(|| (job.f)(c, p)));
+        let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        // SAFETY: as above
+        unsafe { *out.get() = Some((r, ns)) };
+    }
+}
+
+struct Wait<'a> {
+    shared: &'a Shared,
+    posted: usize,
+}
+
+impl Drop for Wait<'_> {
+    fn drop(&mut self) {
+        for seat in &self.shared.seats[..self.posted] {
+            let n = seat.posted.load(Ordering::Relaxed);
+            let mut spins = 0u32;
+            while seat.finished.load(Ordering::Acquire) != n {
+                spins = spins.saturating_add(1);
+                relax(spins);
+            }
+        }
+    }
+}
+
+/// One turn of a wait that has lasted `spins` turns: a pause, or, once the wait is long
+/// (more threads than cores, or a core taken away), a yield to the scheduler, so that a
+/// waiting thread does not keep the one it waits for off a core.
+#[inline(always)]
+fn relax(spins: u32) {
+    if spins < YIELD_AFTER {
+        std::hint::spin_loop();
+    } else {
+        thread::yield_now();
+    }
+}
+
+/// Turns of a wait before it yields its core at each turn: a millisecond or so, far
+/// longer than any stage of a step takes.
+const YIELD_AFTER: u32 = 10_000;
+
+/// Worker `w`'s loop: wait for a task (spinning while hot, then sleeping), run its part
+/// `w + 1`, say it is finished.
+fn work(shared: &Shared, w: usize) {
+    let seat = &shared.seats[w];
+    let mut done = 0u64;
+    loop {
+        let mut spins = 0u32;
+        let n = loop {
+            let n = seat.posted.load(Ordering::Acquire);
+            if n != done {
+                break n;
+            }
+            if shared.quit.load(Ordering::Acquire) {
+                return;
+            }
+            if shared.hot.load(Ordering::Relaxed) || spins < IDLE_SPINS {
+                spins = spins.saturating_add(1);
+                relax(spins);
+                continue;
+            }
+            seat.sleeping.store(true, Ordering::SeqCst);
+            // looked at again after saying so, so that a post or a stretch in between
+            // (which wakes only a thread that says it sleeps) is never missed
+            if seat.posted.load(Ordering::SeqCst) == done
+                && !shared.quit.load(Ordering::SeqCst)
+                && !shared.hot.load(Ordering::SeqCst)
+            {
+                thread::park();
+            }
+            seat.sleeping.store(false, Ordering::SeqCst);
+            spins = 0;
+        };
+        // SAFETY: the owner wrote the task before raising `posted`, which the acquire
+        // load above saw, and keeps the job alive until `finished` reaches n.
+        if let Some(task) = unsafe { *seat.task.get() } {
+            // SAFETY: part w + 1 was posted to this thread only.
+            unsafe { (task.run)(task.job, w + 1) };
+        }
+        done = n;
+        seat.finished.store(n, Ordering::Release);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parts_run_on_their_own_threads_in_order() {
+        let team = Team::new(3).expect("threads");
+        let me = thread::current().id();
+        for hot in [false, true] {
+            let _s = hot.then(|| team.stretch());
+            for round in 0..200u64 {
+                let parts: Vec<(u64, Vec<u64>)> = (0..5).map(|c| (round, vec![c; 10])).collect();
+                let out = team.map(0, parts, &|c, (r, mut v): (u64, Vec<u64>)| {
+                    v.iter_mut().for_each(|x| *x += r);
+                    (c, v.iter().sum::<u64>(), thread::current().id())
+                });
+                let sums: Vec<u64> = out.iter().map(|o| o.1).collect();
+                assert_eq!(sums, (0..5).map(|c| 10 * (c + round)).collect::<Vec<_>>());
+                assert!(out.iter().enumerate().all(|(c, o)| o.0 == c));
+                // parts 0, 3 and 4 here; 1 and 2 on the two workers
+                assert_eq!(out[0].2, me);
+                assert_eq!(out[3].2, me);
+                assert!(out[1].2 != me && out[2].2 != me && out[1].2 != out[2].2);
+            }
+        }
+    }
+
+    #[test]
+    fn a_panicking_part_is_raised_after_all_parts_stop() {
+        let team = Team::new(2).expect("threads");
+        let ran = AtomicU64::new(0);
+        let r = panic::catch_unwind(AssertUnwindSafe(|| {
+            team.map(0, vec![0, 1], &|c, _: i32| {
+                ran.fetch_add(1, Ordering::SeqCst);
+                assert!(c == 0, "part {c} fails");
+            })
+        }));
+        assert!(r.is_err());
+        assert_eq!(ran.load(Ordering::SeqCst), 2);
+        // and the team still works
+        assert_eq!(team.map(1, vec![1, 2], &|_, x: i32| x * 2), [2, 4]);
+    }
+
+    #[test]
+    fn a_sleeping_worker_wakes_for_a_part() {
+        let team = Team::new(2).expect("threads");
+        // long enough for the worker to have gone to sleep
+        thread::sleep(std::time::Duration::from_millis(200));
+        assert_eq!(team.map(3, vec![1, 2], &|_, x: i32| x + 1), [2, 3]);
+        assert_eq!(
+            Team::new(1).expect("one").map(0, vec![5], &|_, x: i32| x),
+            [5]
+        );
+    }
+}
