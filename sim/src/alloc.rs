@@ -1,12 +1,10 @@
 //! A global allocator for programs that run the engine: every allocation of a kilobyte
 //! or more starts on a cache line (64 bytes). The bead arrays then do too, so that
 //! threads owning neighbouring ranges of beads (bounds at multiples of
-//! [`crate::gather::LINE_BEADS`]) never write the same line of an array, and a vector
-//! load of eight values never straddles two lines. The system allocator aligns to 16
-//! bytes only; with it, each array's line at a bound between two threads went back and
-//! forth between their cores at every stage (measured: two threads on one split array
-//! 1.1-1.4x faster than one, against 1.6x on separate arrays). Small allocations are
-//! left as they are.
+//! [`crate::split::LINE_BEADS`]) never write the same line of an array, and a vector
+//! load of eight values never straddles two lines; the system allocator aligns to 16
+//! bytes only. Measured on the paper's drive (docs/PERFORMANCE.md, round i): 8 % faster
+//! on two threads, 4-5 % on one, the same bits. Small allocations are left as they are.
 //!
 //! Use: `#[global_allocator] static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;`
 
