@@ -35,6 +35,15 @@ pub const PARALLEL_MIN_PARTICLES: usize = 512;
 /// Steps between two rebalancings of the threads' shares of the beads.
 const REBALANCE_STEPS: u64 = 500;
 
+/// Late starts of a worker's part (see `Team::take_late`) in `REBALANCE_STEPS` steps
+/// beyond which the machine is taken as crowded. A late start costs up to a time slice
+/// of the scheduler, milliseconds against tens of microseconds a step, so a few are
+/// enough; a quiet machine gives about one at the start of each stretch of steps.
+const CROWDED_LATE: u64 = 8;
+
+/// Steps run on one thread once the team's workers were found often not running.
+const CROWDED_STEPS: u64 = 50_000;
+
 pub struct Simulation {
     world: World,
     model: std::sync::Arc<ContactModel>,
@@ -70,6 +79,8 @@ pub struct Simulation {
     sink_hint: Option<bool>,
     /// Beds of at least this many beads are split among the threads.
     parallel_min: usize,
+    /// Step before which the bed stays on one thread: the machine was found crowded.
+    serial_until: u64,
     inserters: Vec<Inserter>,
     body_forces: Vec<Box<dyn BodyForce>>,
     observers: Vec<Box<dyn Observer>>,
@@ -128,6 +139,7 @@ impl Simulation {
             body_state: Vec::new(),
             sink_hint: None,
             parallel_min: PARALLEL_MIN_PARTICLES,
+            serial_until: 0,
             inserters,
             body_forces: Vec::new(),
             observers: Vec::new(),
@@ -302,7 +314,8 @@ impl Simulation {
     /// microseconds, less than waking a sleeping thread takes.
     fn on_team<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
         let small = self.world.particles.len() < self.parallel_min;
-        if self.team.threads() <= 1 || small || self.team.is_hot() {
+        let crowded = self.world.step < self.serial_until;
+        if self.team.threads() <= 1 || small || crowded || self.team.is_hot() {
             return f(self);
         }
         let team = std::sync::Arc::clone(&self.team);
@@ -336,11 +349,19 @@ impl Simulation {
 
         let dt = self.world.dt;
         let n = self.world.particles.len();
-        let chunks = self.chunks(n);
+        let mut chunks = self.chunks(n);
         // the threads' shares of the beads follow their measured times
         let rebalance = chunks > 1 && self.world.step.is_multiple_of(REBALANCE_STEPS);
         if rebalance {
             self.team.take_busy(&mut self.busy);
+            // workers often not running: more runnable threads than cores, where each
+            // hand-off waits for a thread the scheduler has put aside; step on one
+            // thread for a while (results do not depend on it)
+            if self.team.take_late() > CROWDED_LATE {
+                self.serial_until = self.world.step + CROWDED_STEPS;
+                self.team.cool();
+                chunks = 1;
+            }
         }
         self.split
             .plan(n, chunks, rebalance.then_some(self.busy.as_slice()));

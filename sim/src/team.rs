@@ -62,6 +62,8 @@ struct Shared {
     seats: Vec<Seat>,
     hot: AtomicBool,
     quit: AtomicBool,
+    /// Parts a worker started late (see [`Team::take_late`]).
+    late: AtomicU64,
 }
 
 /// The threads of a simulation: the caller plus `threads - 1` workers.
@@ -71,6 +73,8 @@ pub struct Team {
     /// Nanoseconds spent in part c of stage s since [`Team::take_busy`], at
     /// `s * threads + c`.
     busy: Vec<AtomicU64>,
+    /// A worker's part that starts this long after it was posted is late ([`LATE`]).
+    late_after: std::time::Duration,
 }
 
 impl std::fmt::Debug for Team {
@@ -96,6 +100,7 @@ impl Team {
                 .collect(),
             hot: AtomicBool::new(false),
             quit: AtomicBool::new(false),
+            late: AtomicU64::new(0),
         });
         let mut workers = Vec::with_capacity(extra);
         for w in 0..extra {
@@ -110,6 +115,7 @@ impl Team {
                         shared,
                         workers,
                         busy: Vec::new(),
+                        late_after: LATE,
                     };
                     drop(team);
                     return Err(e);
@@ -123,6 +129,7 @@ impl Team {
             shared,
             workers,
             busy,
+            late_after: LATE,
         })
     }
 
@@ -144,6 +151,18 @@ impl Team {
     /// Whether a stretch of steps is running (the workers spin between stages).
     pub fn is_hot(&self) -> bool {
         self.shared.hot.load(Ordering::Relaxed)
+    }
+
+    /// Lets the workers sleep before the stretch ends (its guard still ends it).
+    pub fn cool(&self) {
+        self.shared.hot.store(false, Ordering::SeqCst);
+    }
+
+    /// How many parts since the last call a worker started more than [`LATE`] after
+    /// they were posted: a worker that was not running, because the machine has more
+    /// runnable threads than cores.
+    pub fn take_late(&self) -> u64 {
+        self.shared.late.swap(0, Ordering::Relaxed)
     }
 
     /// Keeps the workers spinning until the guard is dropped.
@@ -178,6 +197,9 @@ impl Team {
                 .collect();
         }
         let job = Job {
+            posted_at: std::time::Instant::now(),
+            late_after: self.late_after,
+            late: &self.shared.late,
             parts: parts
                 .into_iter()
                 .map(|p| UnsafeCell::new(Some(p)))
@@ -256,6 +278,9 @@ type Done<R> = (thread::Result<R>, u64);
 
 /// A stage handed to the team: its parts, their results, the function.
 struct Job<'f, P, R, F> {
+    posted_at: std::time::Instant,
+    late_after: std::time::Duration,
+    late: &'f AtomicU64,
     parts: Vec<UnsafeCell<Option<P>>>,
     /// Each part's result and how long it took (ns).
     out: Vec<UnsafeCell<Option<Done<R>>>>,
@@ -274,6 +299,9 @@ unsafe fn run_part<P, R, F: Fn(usize, P) -> R>(job: *const (), c: usize) {
     // SAFETY: part c's cells are touched by this thread only (see above)
     if let Some(p) = unsafe { (*part.get()).take() } {
         let t = std::time::Instant::now();
+        if c > 0 && t.duration_since(job.posted_at) >= job.late_after {
+            job.late.fetch_add(1, Ordering::Relaxed);
+        }
         let r = panic::catch_unwind(AssertUnwindSafe(|| (job.f)(c, p)));
         let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
         // SAFETY: as above
@@ -311,9 +339,15 @@ fn relax(spins: u32) {
     }
 }
 
-/// Turns of a wait before it yields its core at each turn: a millisecond or so, far
-/// longer than any stage of a step takes.
-const YIELD_AFTER: u32 = 10_000;
+/// Turns of a wait before it yields its core at each turn: some tens of microseconds,
+/// longer than a thread that is running takes to answer. Two paper runs of two threads
+/// each at once on the two cores ran 3x slower than two of one thread with 10 000 turns
+/// here, 1.7x with 256.
+const YIELD_AFTER: u32 = 256;
+
+/// A part started this long after it was posted was posted to a worker that was not
+/// running: a running one, spinning, answers within a few microseconds.
+pub const LATE: std::time::Duration = std::time::Duration::from_micros(50);
 
 /// Worker `w`'s loop: wait for a task (spinning while hot, then sleeping), run its part
 /// `w + 1`, say it is finished.
@@ -399,6 +433,21 @@ mod tests {
         assert_eq!(ran.load(Ordering::SeqCst), 2);
         // and the team still works
         assert_eq!(team.map(1, vec![1, 2], &|_, x: i32| x * 2), [2, 4]);
+    }
+
+    #[test]
+    fn a_worker_that_starts_late_is_counted() {
+        // with no delay allowed every worker part is late, with an hour none is (the
+        // real threshold's verdict depends on the machine's load)
+        let mut team = Team::new(3).expect("threads");
+        team.late_after = std::time::Duration::ZERO;
+        for _ in 0..10 {
+            team.map(0, vec![0u64; 3], &|_, _| ());
+        }
+        assert_eq!((team.take_late(), team.take_late()), (20, 0));
+        team.late_after = std::time::Duration::from_secs(3600);
+        team.map(0, vec![0u64; 3], &|_, _| ());
+        assert_eq!(team.take_late(), 0);
     }
 
     #[test]
