@@ -26,7 +26,8 @@ use crate::world::{Removal, World};
 use std::time::Instant;
 
 /// Beds smaller than this step on one thread even when threads are given. A step hands
-/// work to the team three times (about 0.8 µs each on this 2-vCPU machine) and one
+/// work to the team three times (about 1 µs each on this 2-vCPU machine: `cargo run
+/// --release -p sim --example handoff`, its 200-round row) and one
 /// thread spends some 35 ns per bead per step, so from a few hundred beads on two
 /// threads pay: 750 beads ran 1.1-1.35x faster on two (see docs/PERFORMANCE.md,
 /// "Threads"). A stretch of steps that starts below it stays on one thread to its end.
