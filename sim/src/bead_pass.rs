@@ -5,8 +5,9 @@
 //! over the beads when none is.
 //!
 //! Beads are independent here (each reads only its own state), so threads take the same
-//! contiguous chunks of beads as in the pair stage, and the chunks' wall histories are
-//! joined in chunk order: the result is the same bits for any number of chunks.
+//! contiguous chunks of beads as in the pair stage; each chunk keeps its wall contacts
+//! for its next pass, and they are joined in chunk order only when needed
+//! ([`WallContacts`]): the result is the same bits for any number of chunks.
 
 use crate::contact::kernel::{Block, Geometry, Kernel, BLOCK};
 use crate::contact::{PartContext, MAX_HISTORY};
@@ -76,25 +77,16 @@ impl WallContacts {
     /// All the contacts in one history (in bead order), to read or edit.
     pub fn join(&mut self, scratch: &[ChunkScratch]) -> &mut WallHistory {
         if let Some(b) = self.per_chunk.take() {
-            self.joined.keys.clear();
-            self.joined.data.clear();
-            for sc in &scratch[..b.len() - 1] {
-                self.joined.keys.extend_from_slice(&sc.old.keys);
-                self.joined.data.extend_from_slice(&sc.old.data);
-            }
+            concat(&scratch[..b.len() - 1], &mut self.joined);
         }
         &mut self.joined
     }
 
     /// A copy of all the contacts in one history.
     pub fn to_history(&self, scratch: &[ChunkScratch]) -> WallHistory {
-        let Some(b) = &self.per_chunk else {
-            return self.joined.clone();
-        };
-        let mut w = WallHistory::new(self.joined.stride);
-        for sc in &scratch[..b.len() - 1] {
-            w.keys.extend_from_slice(&sc.old.keys);
-            w.data.extend_from_slice(&sc.old.data);
+        let mut w = self.joined.clone();
+        if let Some(b) = &self.per_chunk {
+            concat(&scratch[..b.len() - 1], &mut w);
         }
         w
     }
@@ -114,6 +106,16 @@ impl WallContacts {
     pub fn set(&mut self, h: WallHistory) {
         self.joined = h;
         self.per_chunk = None;
+    }
+}
+
+/// The chunks' contacts, in chunk order, in place of those of `into`.
+fn concat(chunks: &[ChunkScratch], into: &mut WallHistory) {
+    into.keys.clear();
+    into.data.clear();
+    for sc in chunks {
+        into.keys.extend_from_slice(&sc.old.keys);
+        into.data.extend_from_slice(&sc.old.data);
     }
 }
 
@@ -221,7 +223,10 @@ pub fn run<K: Kernel>(
     }
     // each chunk reads its own last contacts if it had the same beads then
     let own = walls.per_chunk.as_deref() == Some(bounds);
-    let joined = walls.join_unless(own, scratch);
+    if !own {
+        walls.join(scratch);
+    }
+    let joined = &walls.joined;
     let mut parts = Vec::with_capacity(count);
     let (mut vel, mut omega, mut force, mut torque) = (
         vel.view_mut(),
@@ -274,16 +279,6 @@ pub fn run<K: Kernel>(
         .fold(Found::default(), Found::then);
     walls.per_chunk = Some(bounds.to_vec());
     found
-}
-
-impl WallContacts {
-    /// Joins the contacts unless each chunk is to read its own.
-    fn join_unless(&mut self, own: bool, scratch: &[ChunkScratch]) -> &WallHistory {
-        if !own {
-            self.join(scratch);
-        }
-        &self.joined
-    }
 }
 
 /// How far (m) a wall body may move before the near-wall sets are made again.

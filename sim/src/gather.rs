@@ -154,6 +154,7 @@ pub fn pair_contacts<K: Kernel>(
         blocks.resize_with(count, || Block::new(hist.stride));
     }
     let mut parts = Vec::with_capacity(count);
+    let mut blocks = blocks.iter_mut();
     let (mut data, mut touching) = (&mut hist.data[..], &mut hist.touching[..]);
     let Sums {
         mut force,
@@ -169,10 +170,9 @@ pub fn pair_contacts<K: Kernel>(
             torque: torque.take_front(b),
             spin: take_front(&mut spin, b),
         };
-        parts.push((d, t, s));
+        parts.extend(blocks.next().map(|block| ((d, t, s), block)));
     }
     let split = &*split;
-    let parts: Vec<_> = parts.into_iter().zip(blocks.iter_mut()).collect();
     team.map(crate::team::STAGE_PAIRS, parts, &|c,
                                                 (
         (data, touching, mut s),

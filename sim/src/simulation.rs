@@ -58,7 +58,7 @@ pub struct Simulation {
     /// Per parallel stage, each thread's time in it since the last rebalance (s).
     busy: Vec<Vec<f64>>,
     /// The pair list has changed since the near-wall sets and the split were made.
-    adj_dirty: bool,
+    pairs_dirty: bool,
     /// Per bead, the walls it may touch; made again when `near_dirty` or a body has
     /// moved too far from `near_disp`.
     near: Vec<u32>,
@@ -125,7 +125,7 @@ impl Simulation {
             pair_blocks: Vec::new(),
             split: Split::default(),
             busy: Vec::new(),
-            adj_dirty: true,
+            pairs_dirty: true,
             near: Vec::new(),
             near_beads: Vec::new(),
             near_disp: Vec::new(),
@@ -212,7 +212,7 @@ impl Simulation {
         self.pair_hist = s.pair_history;
         self.walls.set(s.wall_history);
         self.inserters = s.inserters;
-        self.adj_dirty = true;
+        self.pairs_dirty = true;
         self.sink_hint = None;
         Ok(())
     }
@@ -224,7 +224,7 @@ impl Simulation {
     /// Direct access, e.g. to set up a test state; the neighbour list is rebuilt.
     pub fn world_mut(&mut self) -> &mut World {
         self.neighbors.invalidate();
-        self.adj_dirty = true;
+        self.pairs_dirty = true;
         self.sink_hint = None;
         &mut self.world
     }
@@ -393,11 +393,11 @@ impl Simulation {
                 .build(&self.world.particles.pos, &self.world.particles.radius);
             self.pair_hist
                 .carry(&self.old_pairs, &self.neighbors.pairs, &mut self.pair_spare);
-            self.adj_dirty = true;
+            self.pairs_dirty = true;
         }
-        if self.adj_dirty {
+        if self.pairs_dirty {
             self.split.invalidate();
-            self.adj_dirty = false;
+            self.pairs_dirty = false;
             self.near_dirty = true;
         }
         let allowance = bead_pass::body_allowance(self.neighbors.skin);
@@ -534,7 +534,7 @@ impl Simulation {
         self.walls
             .join(&self.bead_scratch)
             .renumber(&self.order_map);
-        self.adj_dirty = true;
+        self.pairs_dirty = true;
     }
 
     /// Takes out particles past the sinks, then inserts the batches due.
@@ -565,7 +565,7 @@ impl Simulation {
                 remap_pairs(&mut self.neighbors.pairs, &mut self.pair_hist, &map);
                 self.walls.join(&self.bead_scratch).remap(&map);
                 self.neighbors.invalidate();
-                self.adj_dirty = true;
+                self.pairs_dirty = true;
             }
         }
         let mut added = 0;

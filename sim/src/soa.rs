@@ -133,15 +133,6 @@ impl Vec3s {
             z: &mut self.z,
         }
     }
-
-    /// Writable views of consecutive chunks of `len` vectors, for threads.
-    pub fn chunks_mut(&mut self, len: usize) -> impl Iterator<Item = Vec3sMut<'_>> {
-        self.x
-            .chunks_mut(len)
-            .zip(self.y.chunks_mut(len))
-            .zip(self.z.chunks_mut(len))
-            .map(|((x, y), z)| Vec3sMut { x, y, z })
-    }
 }
 
 impl FromIterator<Vec3> for Vec3s {
