@@ -19,6 +19,7 @@ use crate::particles::Particles;
 use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
 use crate::team::Team;
 use crate::wall::{Shape, Wall, WallHit};
+use crate::wall_list::{Hits, SawList};
 use crate::world::Sink;
 use crate::Vec3;
 
@@ -35,8 +36,13 @@ pub struct BeadInputs<'a, K> {
     /// Per bead, the walls it may touch (bit w for wall w; walls from 32 on are always
     /// looked at). See [`near_walls`].
     pub near: &'a [u32],
-    /// The beads that may touch a wall, in increasing index ([`beads_near`]).
+    /// The beads that may touch a wall, in increasing index ([`beads_near`]), leaving
+    /// out those near only listed sawtooth walls (`saw`), which are visited where the
+    /// list's test finds a hit.
     pub near_beads: &'a [u32],
+    /// The sawtooth walls' listed segments, made with `near` (none: those walls are
+    /// queried bead by bead).
+    pub saw: &'a [SawList],
     /// Half step and squared speed limit of the second half kick; `None` leaves the
     /// kick to a later stage (when body forces still have to act).
     pub kick: Option<(f64, f64)>,
@@ -54,6 +60,11 @@ pub struct ChunkScratch {
     old: WallHistory,
     hits: Vec<WallHit>,
     block: Option<Box<Block>>,
+    /// This step's tests of the listed sawtooth segments, one per list.
+    saw: Vec<Hits>,
+    /// The beads this pass visits, and scratch for making that list.
+    visit: Vec<u32>,
+    spare: Vec<u32>,
 }
 
 /// The wall contacts from one step to the next: one history, or, after a pass in chunks,
@@ -316,13 +327,14 @@ pub fn near_walls(
 }
 
 /// The beads whose set of near walls is not empty (all of them when there are walls
-/// from 32 on, which are always looked at), in increasing index.
-pub fn beads_near(near: &[u32], walls: usize, out: &mut Vec<u32>) {
+/// from 32 on, which are always looked at), leaving out the walls of `skip` (bit w:
+/// wall w), in increasing index.
+pub fn beads_near(near: &[u32], walls: usize, skip: u32, out: &mut Vec<u32>) {
     let valid = if walls >= 32 {
         u32::MAX
     } else {
         (1u32 << walls) - 1
-    };
+    } & !skip;
     out.clear();
     out.extend(
         (0u32..)
@@ -403,7 +415,17 @@ fn chunk<K: Kernel>(
         beads.partition_point(|&k| (k as usize) < first),
         beads.partition_point(|&k| (k as usize) < first + count),
     );
-    for &k in &beads[lo..hi] {
+    // with listed sawtooth segments, the beads near other walls and those with a hit
+    sc.saw.resize_with(inp.saw.len(), Hits::default);
+    let mut visit = std::mem::take(&mut sc.visit);
+    visit.clear();
+    visit.extend_from_slice(&beads[lo..hi]);
+    for (h, list) in sc.saw.iter_mut().zip(inp.saw) {
+        let range = list.range_of(first, first + count);
+        h.test(list, range, b.pos, b.radius, inp.bodies);
+        crate::wall_list::merge_beads(&mut visit, h.beads(), &mut sc.spare);
+    }
+    for &k in &visit {
         let (i, li) = (k as usize, k as usize - first);
         let (x, r) = (bpos.get(i), b.radius[i]);
         let (v, w) = (m.vel.get(li), m.omega.get(li));
@@ -428,7 +450,10 @@ fn chunk<K: Kernel>(
             sc.hits.clear();
             match &wall.shape {
                 Shape::Plane(pl) => sc.hits.extend(pl.hit(x - disp, r)),
-                Shape::Sawtooth(st) => st.hits(x - disp, r, &mut sc.hits),
+                Shape::Sawtooth(st) => match inp.saw.iter().position(|l| l.wall == wi) {
+                    Some(l) => sc.saw[l].take(&inp.saw[l], k, r, &mut sc.hits),
+                    None => st.hits(x - disp, r, &mut sc.hits),
+                },
                 shape => shape.hits(x - disp, r, &mut sc.hits),
             }
             for h in &sc.hits {
@@ -455,6 +480,7 @@ fn chunk<K: Kernel>(
         }
     }
     flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
+    sc.visit = visit;
 
     found.then_close(close_widest(
         crate::contact::isa::Isa::detected(),

@@ -30,6 +30,7 @@ pub struct SimulationBuilder {
     parallel_min: Option<usize>,
     fused: bool,
     spatial_sort: bool,
+    wall_lists: crate::wall_list::WallLists,
     limits: Limits,
 }
 
@@ -62,6 +63,7 @@ impl SimulationBuilder {
             parallel_min: None,
             fused: true,
             spatial_sort: true,
+            wall_lists: crate::wall_list::WallLists::Auto,
             limits: Limits::default(),
         }
     }
@@ -154,6 +156,14 @@ impl SimulationBuilder {
     /// bits either way; this is for checking that, and for profiling.
     pub fn short_cuts(&mut self, on: bool) -> &mut Self {
         self.fused = on;
+        self
+    }
+
+    /// When to test sawtooth floors through per-bead segment lists (default: where few
+    /// beads near a floor touch it; see [`crate::wall_list::WallLists`]). Results are
+    /// the same bits either way; this is for checking that, and for profiling.
+    pub fn wall_lists(&mut self, mode: crate::wall_list::WallLists) -> &mut Self {
+        self.wall_lists = mode;
         self
     }
 
@@ -266,6 +276,7 @@ impl SimulationBuilder {
         }
         sim.set_cull_walls(self.fused);
         sim.set_spatial_sort(self.spatial_sort);
+        sim.set_wall_lists(self.wall_lists);
         Ok(sim)
     }
 }

@@ -30,6 +30,7 @@ pub mod split;
 pub mod team;
 pub mod timestep;
 pub mod wall;
+pub mod wall_list;
 pub mod world;
 
 pub use builder::SimulationBuilder;

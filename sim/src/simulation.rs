@@ -63,6 +63,9 @@ pub struct Simulation {
     /// moved too far from `near_disp`.
     near: Vec<u32>,
     near_beads: Vec<u32>,
+    /// The sawtooth walls' segments listed per bead, made with `near`.
+    saw_lists: Vec<crate::wall_list::SawList>,
+    wall_lists: crate::wall_list::WallLists,
     near_disp: Vec<crate::Vec3>,
     near_dirty: bool,
     /// Look only at the walls in `near` (off: every wall for every bead).
@@ -128,6 +131,8 @@ impl Simulation {
             pairs_dirty: true,
             near: Vec::new(),
             near_beads: Vec::new(),
+            saw_lists: Vec::new(),
+            wall_lists: crate::wall_list::WallLists::Auto,
             near_disp: Vec::new(),
             near_dirty: true,
             cull_walls: true,
@@ -153,6 +158,10 @@ impl Simulation {
 
     pub(crate) fn set_parallel_min(&mut self, beads: usize) {
         self.parallel_min = beads;
+    }
+
+    pub(crate) fn set_wall_lists(&mut self, mode: crate::wall_list::WallLists) {
+        self.wall_lists = mode;
     }
 
     pub(crate) fn set_spatial_sort(&mut self, on: bool) {
@@ -409,10 +418,11 @@ impl Simulation {
                 .any(|(d0, (d, _))| (d - d0).norm_squared() > allowance * allowance);
         if !self.cull_walls {
             // every bead looks at every wall: the sets change only with the bead count
+            self.saw_lists.clear();
             if self.near.len() != n {
                 self.near.clear();
                 self.near.resize(n, u32::MAX);
-                bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
+                bead_pass::beads_near(&self.near, self.world.walls.len(), 0, &mut self.near_beads);
             }
         } else if self.near_dirty || body_moved || self.near.len() != n {
             bead_pass::near_walls(
@@ -423,11 +433,28 @@ impl Simulation {
                 self.neighbors.skin + allowance,
                 &mut self.near,
             );
+            crate::wall_list::make(
+                self.wall_lists,
+                self.walls.len(&self.bead_scratch),
+                &self.world.particles.pos,
+                &self.world.particles.radius,
+                &self.world.walls,
+                &self.body_state,
+                &self.near,
+                self.neighbors.skin + allowance,
+                &mut self.saw_lists,
+            );
             self.near_disp.clear();
             self.near_disp
                 .extend(self.body_state.iter().map(|(d, _)| *d));
             self.near_dirty = false;
-            bead_pass::beads_near(&self.near, self.world.walls.len(), &mut self.near_beads);
+            let listed = self.saw_lists.iter().fold(0u32, |m, l| m | 1 << l.wall);
+            bead_pass::beads_near(
+                &self.near,
+                self.world.walls.len(),
+                listed,
+                &mut self.near_beads,
+            );
         }
         t = self.timers.add(Stage::NeighborSearch, t);
 
@@ -465,6 +492,7 @@ impl Simulation {
             gravity: self.world.gravity,
             near: &self.near,
             near_beads: &self.near_beads,
+            saw: &self.saw_lists,
             kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
         };
         let found = bead_pass::run(

@@ -7,6 +7,7 @@ use sim::insertion::InsertionSpec;
 use sim::motion::Harmonic;
 use sim::timestep::TimeStep;
 use sim::wall::Trough;
+use sim::wall_list::WallLists;
 use sim::world::Sink;
 use sim::{SimError, Simulation, SimulationBuilder, Vec3};
 
@@ -16,6 +17,10 @@ fn trough_case(threads: usize, seed: u64) -> Simulation {
 }
 
 fn trough_case_with(threads: usize, seed: u64, short_cuts: bool) -> Simulation {
+    trough_case_lists(threads, seed, short_cuts, WallLists::Auto)
+}
+
+fn trough_case_lists(threads: usize, seed: u64, short_cuts: bool, lists: WallLists) -> Simulation {
     let mut b = SimulationBuilder::new();
     let g = b.material(glass());
     let w = b.material(resin());
@@ -59,7 +64,8 @@ fn trough_case_with(threads: usize, seed: u64, short_cuts: bool) -> Simulation {
     b.time_step(TimeStep::Fixed(1.51e-6));
     b.threads(threads)
         .parallel_min_beads(0)
-        .short_cuts(short_cuts);
+        .short_cuts(short_cuts)
+        .wall_lists(lists);
     b.build().expect("valid")
 }
 
@@ -85,6 +91,12 @@ fn short_cuts_change_no_bit() {
     plain.run_steps(steps).expect("stable");
     assert!(fast.contact_counts().1 > 10, "wall contacts were exercised");
     assert_eq!(state_bits(&fast), state_bits(&plain));
+    // the floor tested through segment lists throughout, and never
+    for lists in [WallLists::Always, WallLists::Never] {
+        let mut l = trough_case_lists(1, 7, true, lists);
+        l.run_steps(steps).expect("stable");
+        assert_eq!(state_bits(&l), state_bits(&plain), "{lists:?}");
+    }
     // and the comparison can fail: the two differ once a bead is nudged
     let mut nudged = trough_case_with(1, 7, false);
     nudged.run_steps(steps - 100).expect("stable");

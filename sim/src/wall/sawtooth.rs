@@ -48,6 +48,27 @@ struct Segment {
     next_dz: f64,
 }
 
+/// One segment as [`Sawtooth::hits`] tests it (fields of the segment record), with the
+/// tooth it belongs to, for tests run elsewhere ([`crate::wall_list`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SegmentTest {
+    pub tooth: f64,
+    pub x0: f64,
+    pub z0: f64,
+    pub dx: f64,
+    pub dz: f64,
+    pub nx: f64,
+    pub nz: f64,
+    pub len: f64,
+    pub vx: f64,
+    pub vz: f64,
+    pub convex_end: bool,
+    pub next_x0: f64,
+    pub next_z0: f64,
+    pub next_dx: f64,
+    pub next_dz: f64,
+}
+
 impl Sawtooth {
     /// A floor of teeth of height `h`, faces of slope `tan_alpha` (gentle, rising in +x)
     /// and `tan_beta` (steep, falling), over `length`.
@@ -145,6 +166,55 @@ impl Sawtooth {
 
     pub fn length(&self) -> f64 {
         self.length
+    }
+
+    /// The segments that a query for a sphere of radius `r` at any x within `margin` of
+    /// `x` (body frame) could test: from tooth k's gentle face, k that of the lowest
+    /// such x, to the last starting at or before the highest one's range end. Calls `f`
+    /// with each segment's index, in increasing order.
+    pub(crate) fn segments_near(&self, x: f64, r: f64, margin: f64, mut f: impl FnMut(usize)) {
+        let widen = 1e-9 * self.period;
+        let lo = (x - margin - r - widen).max(0.0);
+        let x_hi = x + margin + r + widen;
+        // as the query takes its first segment, from the lowest x (rounding is monotone)
+        let k = (lo * self.inv_period) as i64 as usize;
+        // as the query stops: at the first segment starting beyond x_hi (never, if NaN)
+        let before = |s: usize| self.segs[s].x0 <= x_hi || x_hi.is_nan();
+        for s in (2 * k..self.segs.len()).take_while(|&s| before(s)) {
+            f(s);
+        }
+    }
+
+    /// What the query tests of segment `s` (see [`Sawtooth::hits`]).
+    pub(crate) fn segment(&self, s: usize) -> SegmentTest {
+        let g = &self.segs[s];
+        SegmentTest {
+            tooth: (s / 2) as f64,
+            x0: g.x0,
+            z0: g.z0,
+            dx: g.dx,
+            dz: g.dz,
+            nx: g.nx,
+            nz: g.nz,
+            len: g.len,
+            vx: g.vx,
+            vz: g.vz,
+            convex_end: g.convex_end,
+            next_x0: g.next_x0,
+            next_z0: g.next_z0,
+            next_dx: g.next_dx,
+            next_dz: g.next_dz,
+        }
+    }
+
+    /// What the query's first tests read: (height, length, 1 / period, widening).
+    pub(crate) fn query_bounds(&self) -> (f64, f64, f64, f64) {
+        (
+            self.height,
+            self.length,
+            self.inv_period,
+            1e-9 * self.period,
+        )
     }
 
     /// Floor height at x (z of the surface), for x within [0, length].

@@ -1,0 +1,651 @@
+//! The sawtooth floor's candidate segments per bead, made with the near-wall sets, and
+//! their test for a whole chunk of beads in one vectorised loop.
+//!
+//! A sawtooth query ([`Sawtooth::hits`]) walks two to four segments with a branch at
+//! each test, which the CPU mispredicts for beads that bounce or roll over the teeth:
+//! in the drive it was a fifth of a step. Here the segments a bead's query could test
+//! before the sets are made again are listed once (as the pair list lists pairs), and
+//! each step one loop runs the query's own tests on every listed segment, branch-free:
+//! the same tests in the same order (the segments a query would not test are masked
+//! out exactly as it decides them), so the same hits with the same bits. The bead pass
+//! then reads the hits of a bead instead of querying ([`Hits::take`]).
+//!
+//! [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
+
+use crate::soa::{Vec3s, Vec3sRef};
+use crate::wall::{Shape, Wall, WallHit};
+use crate::Vec3;
+
+/// When the sawtooth floors are tested through lists ([`make`], [`Hits`]) instead of a
+/// query per bead. Results are the same bits either way; only the speed differs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WallLists {
+    /// Where few of the beads near a floor touch it (a bed thrown by the drive): there
+    /// the query's branches are mispredicted and the lists are faster. Where most touch
+    /// (a settled bed) the query's branches are predicted and it is faster (measured:
+    /// the drive 8-9 % faster with the lists, the late fill 4-7 % slower).
+    #[default]
+    Auto,
+    Always,
+    Never,
+}
+
+/// Below this many wall contacts per bead near a floor, [`WallLists::Auto`] lists.
+pub const LIST_BELOW: f64 = 0.5;
+
+impl WallLists {
+    /// Whether to list, with `contacts` wall contacts last step and `near` beads near a
+    /// sawtooth floor.
+    pub fn list(self, contacts: usize, near: usize) -> bool {
+        match self {
+            WallLists::Auto => (contacts as f64) < LIST_BELOW * near as f64,
+            WallLists::Always => true,
+            WallLists::Never => false,
+        }
+    }
+}
+
+/// The listed segments of one sawtooth wall, in increasing (bead, segment), with what
+/// the query tests of each (struct-of-arrays, one entry per listed segment).
+#[derive(Debug, Clone, Default)]
+pub struct SawList {
+    /// The wall's index.
+    pub wall: usize,
+    /// The body the wall is on.
+    body: usize,
+    /// (height, length, 1 / period, widening) of the query's first tests.
+    bounds: (f64, f64, f64, f64),
+    pub bead: Vec<u32>,
+    seg: Vec<u32>,
+    tooth: Vec<f64>,
+    x0: Vec<f64>,
+    z0: Vec<f64>,
+    dx: Vec<f64>,
+    dz: Vec<f64>,
+    len: Vec<f64>,
+    vx: Vec<f64>,
+    vz: Vec<f64>,
+    /// 1 where the vertex ending the segment is convex, else 0.
+    convex: Vec<f64>,
+    next_dx: Vec<f64>,
+    next_dz: Vec<f64>,
+}
+
+impl SawList {
+    fn clear(&mut self) {
+        let SawList {
+            wall: _,
+            body: _,
+            bounds: _,
+            bead,
+            seg,
+            tooth,
+            x0,
+            z0,
+            dx,
+            dz,
+            len,
+            vx,
+            vz,
+            convex,
+            next_dx,
+            next_dz,
+        } = self;
+        bead.clear();
+        seg.clear();
+        for v in [tooth, x0, z0, dx, dz, len, vx, vz, convex, next_dx, next_dz] {
+            v.clear();
+        }
+    }
+
+    /// How many segments are listed.
+    pub fn len(&self) -> usize {
+        self.bead.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.bead.is_empty()
+    }
+
+    /// The listed segments of beads `lo..hi`, as a range of the list.
+    pub fn range_of(&self, lo: usize, hi: usize) -> std::ops::Range<usize> {
+        let a = self.bead.partition_point(|&b| (b as usize) < lo);
+        let b = self.bead.partition_point(|&b| (b as usize) < hi);
+        a..b
+    }
+}
+
+/// Lists, for every sawtooth wall among the first 32 (those the near-wall sets cover),
+/// the segments each bead near it could test while it stays within `margin` of where
+/// it is now (relative to the wall's body at `bodies`), reusing `lists`' storage; or
+/// none, where `mode` says not to with `contacts` wall contacts last step. The caller
+/// makes them whenever it makes the near-wall sets (`near`), with the same margin.
+#[allow(clippy::too_many_arguments)]
+pub fn make(
+    mode: WallLists,
+    contacts: usize,
+    pos: &Vec3s,
+    radius: &[f64],
+    walls: &[Wall],
+    bodies: &[(Vec3, Vec3)],
+    near: &[u32],
+    margin: f64,
+    lists: &mut Vec<SawList>,
+) {
+    let saws = walls
+        .iter()
+        .take(32)
+        .filter(|w| matches!(w.shape, Shape::Sawtooth(_)))
+        .count();
+    let mask = walls
+        .iter()
+        .take(32)
+        .enumerate()
+        .filter(|(_, w)| matches!(w.shape, Shape::Sawtooth(_)))
+        .fold(0u32, |m, (wi, _)| m | 1 << wi);
+    let near_floor = near.iter().filter(|&&m| m & mask != 0).count();
+    if saws == 0 || !mode.list(contacts, near_floor) {
+        lists.clear();
+        return;
+    }
+    lists.resize_with(saws, SawList::default);
+    // a relative allowance on top covers rounding, as in the near-wall sets
+    let margin = margin * (1.0 + 1e-6);
+    let mut lists_it = lists.iter_mut();
+    for (wi, wall) in walls.iter().enumerate().take(32) {
+        let Shape::Sawtooth(st) = &wall.shape else {
+            continue;
+        };
+        let Some(l) = lists_it.next() else {
+            break;
+        };
+        l.clear();
+        l.wall = wi;
+        l.body = wall.body;
+        l.bounds = st.query_bounds();
+        let disp = bodies[wall.body].0;
+        for (i, (&m, &r)) in near.iter().zip(radius).enumerate() {
+            if m & (1 << wi) == 0 {
+                continue;
+            }
+            let p = pos.get(i) - disp;
+            let (x, z) = (p.x, p.z);
+            let slack = margin + 1e-12 * st.period();
+            st.segments_near(x, r, slack, |s| {
+                let g = st.segment(s);
+                // a segment (with the vertex ending it) farther than r + margin cannot be
+                // touched before the lists are made again: the test's roundings are
+                // far below the slack
+                let t = ((x - g.x0) * g.dx + (z - g.z0) * g.dz).clamp(0.0, g.len);
+                let (ex, ez) = (x - (g.x0 + t * g.dx), z - (g.z0 + t * g.dz));
+                let reach = r + slack;
+                if ex * ex + ez * ez > reach * reach {
+                    return;
+                }
+                // what the test takes from the other fields (see `test_all`)
+                debug_assert!(g.nx == -g.dz && g.nz == g.dx);
+                debug_assert!(
+                    (g.next_x0 == g.vx && g.next_z0 == g.vz)
+                        || (g.next_dx == 0.0 && g.next_dz == 0.0)
+                );
+                l.bead.push(i as u32);
+                l.seg.push(s as u32);
+                l.tooth.push(g.tooth);
+                l.x0.push(g.x0);
+                l.z0.push(g.z0);
+                l.dx.push(g.dx);
+                l.dz.push(g.dz);
+                l.len.push(g.len);
+                l.vx.push(g.vx);
+                l.vz.push(g.vz);
+                l.convex.push(if g.convex_end { 1.0 } else { 0.0 });
+                l.next_dx.push(g.next_dx);
+                l.next_dz.push(g.next_dz);
+            });
+        }
+    }
+}
+
+/// What the test found for a range of one list: per listed segment, what kind of hit
+/// (0: none, 1: the face, 2: the vertex ending it) and its values (face: the normal's x
+/// and z and the overlap; vertex: the offset to the vertex in x and z and its squared
+/// length, the root and division left to the few that hit).
+#[derive(Debug, Clone, Default)]
+pub struct Hits {
+    kind: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    /// The first list entry tested.
+    first: usize,
+    /// The tested entries that hit (from `first`), `hits` of them, and the next to read.
+    hit: Vec<u32>,
+    hits: usize,
+    next: usize,
+    /// The beads of those entries.
+    beads: Vec<u32>,
+}
+
+impl Hits {
+    /// Runs the test on entries `range` of `list` for this step's bead positions and
+    /// the body displacements `bodies`.
+    pub fn test(
+        &mut self,
+        list: &SawList,
+        range: std::ops::Range<usize>,
+        pos: Vec3sRef<'_>,
+        radius: &[f64],
+        bodies: &[(Vec3, Vec3)],
+    ) {
+        let isa = crate::contact::isa::Isa::detected();
+        self.test_on(isa, list, range, pos, radius, bodies);
+    }
+
+    /// [`Hits::test`] compiled for `isa`.
+    pub(crate) fn test_on(
+        &mut self,
+        isa: crate::contact::isa::Isa,
+        list: &SawList,
+        range: std::ops::Range<usize>,
+        pos: Vec3sRef<'_>,
+        radius: &[f64],
+        bodies: &[(Vec3, Vec3)],
+    ) {
+        let n = range.len();
+        // every entry is written by the test: grown, never cleared
+        for v in [&mut self.kind, &mut self.a, &mut self.b, &mut self.c] {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+        }
+        if self.hit.len() < n {
+            self.hit.resize(n, 0);
+        }
+        self.first = range.start;
+        let disp = bodies[list.body].0;
+        let start = range.start;
+        test_widest(
+            isa,
+            Segs::of(list, range),
+            Query {
+                px: pos.x,
+                pz: pos.z,
+                radius,
+                disp_x: disp.x,
+                disp_z: disp.z,
+                bounds: list.bounds,
+            },
+            &mut self.kind[..n],
+            &mut self.a[..n],
+            &mut self.b[..n],
+            &mut self.c[..n],
+        );
+        // the entries that hit, in order, without a branch per entry
+        let mut count = 0;
+        for (q, &kind) in self.kind[..n].iter().enumerate() {
+            self.hit[count] = q as u32;
+            count += usize::from(kind != 0.0);
+        }
+        self.hits = count;
+        self.next = 0;
+        self.beads.clear();
+        let beads = &list.bead[start..start + n];
+        for &q in &self.hit[..count] {
+            let b = beads[q as usize];
+            if self.beads.last() != Some(&b) {
+                self.beads.push(b);
+            }
+        }
+    }
+
+    /// The beads with a hit, in increasing index.
+    pub fn beads(&self) -> &[u32] {
+        &self.beads
+    }
+
+    /// Appends to `out` the hits of bead `i` on this list's wall, in increasing feature
+    /// id, as [`Sawtooth::hits`] gives them for radius `r`. Beads must be asked in
+    /// increasing index, each at most once.
+    ///
+    /// [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
+    #[inline(always)]
+    pub fn take(&mut self, list: &SawList, i: u32, r: f64, out: &mut Vec<WallHit>) {
+        let (hit, beads) = (&self.hit[..self.hits], &list.bead[self.first..]);
+        while self.next < hit.len() && beads[hit[self.next] as usize] < i {
+            self.next += 1;
+        }
+        while self.next < hit.len() && beads[hit[self.next] as usize] == i {
+            let q = hit[self.next] as usize;
+            self.next += 1;
+            let s = list.seg[self.first + q];
+            if self.kind[q] == 1.0 {
+                out.push(WallHit {
+                    feature: 2 * s,
+                    normal: Vec3::new(self.a[q], 0.0, self.b[q]),
+                    overlap: self.c[q],
+                });
+            } else {
+                let dist = self.c[q].sqrt();
+                out.push(WallHit {
+                    feature: 2 * s + 1,
+                    normal: Vec3::new(self.a[q] / dist, 0.0, self.b[q] / dist),
+                    overlap: r - dist,
+                });
+            }
+        }
+    }
+}
+
+/// Merges into `visit` (sorted, without repeats) the beads of `more` (the same), keeping
+/// it sorted and without repeats; `spare` is scratch.
+pub fn merge_beads(visit: &mut Vec<u32>, more: &[u32], spare: &mut Vec<u32>) {
+    spare.clear();
+    let (mut a, mut b) = (0, 0);
+    while a < visit.len() && b < more.len() {
+        let (x, y) = (visit[a], more[b]);
+        spare.push(x.min(y));
+        a += usize::from(x <= y);
+        b += usize::from(y <= x);
+    }
+    spare.extend_from_slice(&visit[a..]);
+    spare.extend_from_slice(&more[b..]);
+    std::mem::swap(visit, spare);
+}
+
+/// A range of a list's entries, each field cut to one length.
+struct Segs<'a> {
+    bead: &'a [u32],
+    tooth: &'a [f64],
+    x0: &'a [f64],
+    z0: &'a [f64],
+    dx: &'a [f64],
+    dz: &'a [f64],
+    len: &'a [f64],
+    vx: &'a [f64],
+    vz: &'a [f64],
+    convex: &'a [f64],
+    next_dx: &'a [f64],
+    next_dz: &'a [f64],
+}
+
+impl<'a> Segs<'a> {
+    fn of(l: &'a SawList, r: std::ops::Range<usize>) -> Self {
+        Segs {
+            bead: &l.bead[r.clone()],
+            tooth: &l.tooth[r.clone()],
+            x0: &l.x0[r.clone()],
+            z0: &l.z0[r.clone()],
+            dx: &l.dx[r.clone()],
+            dz: &l.dz[r.clone()],
+            len: &l.len[r.clone()],
+            vx: &l.vx[r.clone()],
+            vz: &l.vz[r.clone()],
+            convex: &l.convex[r.clone()],
+            next_dx: &l.next_dx[r.clone()],
+            next_dz: &l.next_dz[r],
+        }
+    }
+}
+
+/// The beads and the wall's place this step.
+struct Query<'a> {
+    px: &'a [f64],
+    pz: &'a [f64],
+    radius: &'a [f64],
+    disp_x: f64,
+    disp_z: f64,
+    bounds: (f64, f64, f64, f64),
+}
+
+crate::integrate::widest! {
+    /// [`test_all`] on `isa`.
+    fn test_widest(
+        s: Segs<'_>,
+        q: Query<'_>,
+        kind: &mut [f64],
+        a: &mut [f64],
+        b: &mut [f64],
+        c: &mut [f64],
+    ) -> () = test_all
+}
+
+/// The query of [`Sawtooth::hits`] for each listed segment, its branches turned into
+/// selections: the same operations on the same values, so the same hits and bits. The
+/// outputs are arguments of their own, so that the compiler knows they alias nothing it
+/// reads (in a struct it would have to check, and with this many arrays it does not
+/// vectorise).
+///
+/// [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
+#[inline(always)]
+fn test_all(
+    s: Segs<'_>,
+    q: Query<'_>,
+    kind: &mut [f64],
+    a: &mut [f64],
+    b: &mut [f64],
+    c: &mut [f64],
+) {
+    let n = s.bead.len();
+    let nb = q.px.len().min(q.pz.len()).min(q.radius.len());
+    let Some(last) = nb.checked_sub(1) else {
+        return;
+    };
+    let (px, pz, radius) = (&q.px[..nb], &q.pz[..nb], &q.radius[..nb]);
+    let (height, length, inv_period, widen) = q.bounds;
+    let (bead, tooth, x0, z0) = (&s.bead[..n], &s.tooth[..n], &s.x0[..n], &s.z0[..n]);
+    let (dx, dz, len) = (&s.dx[..n], &s.dz[..n], &s.len[..n]);
+    let (vx, vz, convex) = (&s.vx[..n], &s.vz[..n], &s.convex[..n]);
+    let (next_dx, next_dz) = (&s.next_dx[..n], &s.next_dz[..n]);
+    let (kind, a, b, c) = (&mut kind[..n], &mut a[..n], &mut b[..n], &mut c[..n]);
+    for k in 0..n {
+        // listed beads are in range; the clamp only lets the compiler drop its checks
+        let i = (bead[k] as usize).min(last);
+        let r = radius[i];
+        // the body frame, as `x - disp` per component
+        let (x, z) = (px[i] - q.disp_x, pz[i] - q.disp_z);
+        // Sawtooth::hits: nothing below the tips, before the start or past the end
+        let looked = !(z - r >= height || x + r <= 0.0 || x - r > length);
+        // hits_near: from tooth k's gentle face (2k) to the last starting at x_hi
+        let lo = (x - r - widen).max(0.0);
+        let first_tooth = (lo * inv_period).trunc();
+        let x_hi = x + r + widen;
+        // the query stops at the first segment starting beyond x_hi (never, if NaN)
+        let before_end = (x0[k] <= x_hi) | x_hi.is_nan();
+        let tested = looked & (tooth[k] >= first_tooth) & before_end;
+        // hits_from, for this segment
+        let (ex, ez) = (x - x0[k], z - z0[k]);
+        let along = ex * dx[k] + ez * dz[k];
+        // the outward normal is (-dz, dx), exactly as the segment stores it
+        let d = ex * -dz[k] + ez * dx[k];
+        let face = (along > 0.0) & (along < len[k]) & (d < r) & (d > -r);
+        // the next segment starts at this one's end vertex (after the last, the next
+        // direction is zero and the test passes whatever the start)
+        let wedge = (x - vx[k]) * next_dx[k] + (z - vz[k]) * next_dz[k] <= 0.0;
+        let (fx, fz) = (vx[k] - x, vz[k] - z);
+        let dist2 = fx * fx + fz * fz;
+        let vertex =
+            (along >= len[k]) & (convex[k] == 1.0) & wedge & (dist2 < r * r) & (dist2 > 0.0);
+        let face = tested & face;
+        let vertex = tested & vertex;
+        kind[k] = if face {
+            1.0
+        } else if vertex {
+            2.0
+        } else {
+            0.0
+        };
+        a[k] = if face { -(-dz[k]) } else { fx };
+        b[k] = if face { -dx[k] } else { fz };
+        c[k] = if face { r - d } else { dist2 };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wall::Sawtooth;
+
+    /// Beads near the paper's floor, listed at one place and tested at places within
+    /// the margin of it: the hits are those of the query, bit for bit, at every width.
+    #[test]
+    fn listed_segments_give_the_query_s_hits() {
+        let st = Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid");
+        let walls = vec![
+            Wall {
+                name: "side".into(),
+                shape: Shape::Plane(crate::wall::Plane::new(Vec3::zeros(), Vec3::y())),
+                material: 0,
+                body: 0,
+            },
+            Wall {
+                name: "floor".into(),
+                shape: Shape::Sawtooth(st.clone()),
+                material: 0,
+                body: 0,
+            },
+        ];
+        let mut seed = 5u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let margin = 0.15e-3;
+        let n = 4000;
+        let mut pos = Vec3s::new();
+        let mut radius = Vec::new();
+        for k in 0..n {
+            // some exactly on tooth boundaries and tips, the open end and the start
+            let x = match k % 5 {
+                0 => (next() * 100.0).floor() * 1e-3 + [0.0, 0.85e-3][k % 2],
+                1 => 0.1 + 0.4e-3 * (next() - 0.5),
+                2 => 0.4e-3 * (next() - 0.5),
+                _ => 0.1 * next(),
+            };
+            pos.push(Vec3::new(x, 0.0, -0.1e-3 + 0.9e-3 * next()));
+            radius.push(0.25e-3 * (0.8 + 0.4 * next()));
+        }
+        // every bead near the floor, some also near the side
+        let near: Vec<u32> = (0..n).map(|k| if k % 7 == 0 { 3 } else { 2 }).collect();
+        let body0 = [(Vec3::new(0.1e-3, 0.0, 0.0), Vec3::zeros())];
+        let mut lists = Vec::new();
+        make(
+            WallLists::Always,
+            0,
+            &pos,
+            &radius,
+            &walls,
+            &body0,
+            &near,
+            margin,
+            &mut lists,
+        );
+        assert_eq!(lists.len(), 1);
+        assert_eq!(lists[0].wall, 1);
+        let (mut want, mut got) = (Vec::new(), Vec::new());
+        let mut touched = 0;
+        for isa in crate::contact::isa::Isa::available() {
+            for trial in 0..6 {
+                // beads and body moved, together by less than the margin
+                let shift = |v: f64| (v - 0.5) * 2.0 * 0.45 * margin;
+                let body = [(
+                    body0[0].0 + Vec3::new(shift(next()), 0.0, shift(next())),
+                    Vec3::zeros(),
+                )];
+                let mut moved = pos.clone();
+                for i in 0..n {
+                    let p = pos.get(i);
+                    let d = if trial == 0 {
+                        Vec3::zeros()
+                    } else {
+                        Vec3::new(shift(next()), 0.0, shift(next()))
+                    };
+                    moved.set(i, p + d);
+                }
+                // one chunk, then two
+                for cut in [0, n / 3] {
+                    let mut hits = [Hits::default(), Hits::default()];
+                    let chunks = [(0, cut), (cut, n)];
+                    for (h, &(lo, hi)) in hits.iter_mut().zip(&chunks) {
+                        let rg = lists[0].range_of(lo, hi);
+                        h.test_on(isa, &lists[0], rg, moved.view(), &radius, &body);
+                    }
+                    for i in 0..n {
+                        want.clear();
+                        got.clear();
+                        let p = moved.get(i) - body[0].0;
+                        st.hits(p, radius[i], &mut want);
+                        let h = &mut hits[usize::from(i >= cut)];
+                        h.take(&lists[0], i as u32, radius[i], &mut got);
+                        assert_eq!(got, want, "{isa:?} bead {i} at {p:?}");
+                        touched += usize::from(!got.is_empty());
+                    }
+                }
+            }
+        }
+        assert!(touched > 5_000, "{touched}");
+    }
+
+    #[test]
+    fn auto_lists_where_few_touch() {
+        assert!(WallLists::Auto.list(100, 900));
+        assert!(!WallLists::Auto.list(1100, 980));
+        assert!(WallLists::Always.list(1100, 980));
+        assert!(!WallLists::Never.list(0, 980));
+    }
+
+    #[test]
+    fn too_small_a_margin_misses_hits() {
+        // the test above is able to fail: with no margin, beads that moved lose hits
+        let st = Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid");
+        let walls = vec![Wall {
+            name: "floor".into(),
+            shape: Shape::Sawtooth(st.clone()),
+            material: 0,
+            body: 0,
+        }];
+        let mut pos = Vec3s::new();
+        let n = 400;
+        for k in 0..n {
+            // at 0.1 to 0.4 mm: in the valleys and over the tips
+            pos.push(Vec3::new(
+                1e-3 + 0.037e-3 * k as f64,
+                0.0,
+                0.1e-3 + 0.05e-3 * (k % 7) as f64,
+            ));
+        }
+        let radius = vec![0.25e-3; n];
+        let body = [(Vec3::zeros(), Vec3::zeros())];
+        let mut lists = Vec::new();
+        let near = vec![1; n];
+        make(
+            WallLists::Always,
+            0,
+            &pos,
+            &radius,
+            &walls,
+            &body,
+            &near,
+            0.0,
+            &mut lists,
+        );
+        let mut moved = pos.clone();
+        for i in 0..n {
+            let dx = if i % 2 == 0 { 0.12e-3 } else { -0.12e-3 };
+            moved.set(i, pos.get(i) + Vec3::new(dx, 0.0, 0.0));
+        }
+        let mut h = Hits::default();
+        h.test(&lists[0], 0..lists[0].len(), moved.view(), &radius, &body);
+        let mut lost = 0;
+        let (mut want, mut got) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            want.clear();
+            got.clear();
+            st.hits(moved.get(i), radius[i], &mut want);
+            h.take(&lists[0], i as u32, radius[i], &mut got);
+            lost += usize::from(got != want);
+        }
+        assert!(lost > 10, "{lost}");
+    }
+}
