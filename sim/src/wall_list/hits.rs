@@ -1,210 +1,10 @@
-//! The sawtooth floor's candidate segments per bead, made with the near-wall sets, and
-//! their test for a whole chunk of beads in one vectorised loop.
-//!
-//! A sawtooth query ([`Sawtooth::hits`]) walks two to four segments with a branch at
-//! each test, which the CPU mispredicts for beads that bounce or roll over the teeth:
-//! in the drive it was a fifth of a step. Here the segments a bead's query could test
-//! before the sets are made again are listed once (as the pair list lists pairs), and
-//! each step one loop runs the query's own tests on every listed segment, branch-free:
-//! the same tests in the same order (the segments a query would not test are masked
-//! out exactly as it decides them), so the same hits with the same bits. The bead pass
-//! then reads the hits of a bead instead of querying ([`Hits::take`]).
-//!
-//! [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
+//! This step's test of the listed segments ([`Hits::test`]), branch-free and vectorised,
+//! and what the bead pass reads of it ([`Hits::take`]).
 
-use crate::soa::{Vec3s, Vec3sRef};
-use crate::wall::{Shape, Wall, WallHit};
+use super::SawList;
+use crate::soa::Vec3sRef;
+use crate::wall::WallHit;
 use crate::Vec3;
-
-/// When the sawtooth floors are tested through lists ([`make`], [`Hits`]) instead of a
-/// query per bead. Results are the same bits either way; only the speed differs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum WallLists {
-    /// Where few of the beads near a floor touch it (a bed thrown by the drive): there
-    /// the query's branches are mispredicted and the lists are faster. Where most touch
-    /// (a settled bed) the query's branches are predicted and it is faster (measured:
-    /// the drive 8-9 % faster with the lists, the late fill 4-7 % slower).
-    #[default]
-    Auto,
-    Always,
-    Never,
-}
-
-/// Below this many wall contacts per bead near a floor, [`WallLists::Auto`] lists.
-pub const LIST_BELOW: f64 = 0.5;
-
-impl WallLists {
-    /// Whether to list, with `contacts` wall contacts last step and `near` beads near a
-    /// sawtooth floor.
-    pub fn list(self, contacts: usize, near: usize) -> bool {
-        match self {
-            WallLists::Auto => (contacts as f64) < LIST_BELOW * near as f64,
-            WallLists::Always => true,
-            WallLists::Never => false,
-        }
-    }
-}
-
-/// The listed segments of one sawtooth wall, in increasing (bead, segment), with what
-/// the query tests of each (struct-of-arrays, one entry per listed segment).
-#[derive(Debug, Clone, Default)]
-pub struct SawList {
-    /// The wall's index.
-    pub wall: usize,
-    /// The body the wall is on.
-    body: usize,
-    /// (height, length, 1 / period, widening) of the query's first tests.
-    bounds: (f64, f64, f64, f64),
-    pub bead: Vec<u32>,
-    seg: Vec<u32>,
-    tooth: Vec<f64>,
-    x0: Vec<f64>,
-    z0: Vec<f64>,
-    dx: Vec<f64>,
-    dz: Vec<f64>,
-    len: Vec<f64>,
-    vx: Vec<f64>,
-    vz: Vec<f64>,
-    /// 1 where the vertex ending the segment is convex, else 0.
-    convex: Vec<f64>,
-    next_dx: Vec<f64>,
-    next_dz: Vec<f64>,
-}
-
-impl SawList {
-    fn clear(&mut self) {
-        let SawList {
-            wall: _,
-            body: _,
-            bounds: _,
-            bead,
-            seg,
-            tooth,
-            x0,
-            z0,
-            dx,
-            dz,
-            len,
-            vx,
-            vz,
-            convex,
-            next_dx,
-            next_dz,
-        } = self;
-        bead.clear();
-        seg.clear();
-        for v in [tooth, x0, z0, dx, dz, len, vx, vz, convex, next_dx, next_dz] {
-            v.clear();
-        }
-    }
-
-    /// How many segments are listed.
-    pub fn len(&self) -> usize {
-        self.bead.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.bead.is_empty()
-    }
-
-    /// The listed segments of beads `lo..hi`, as a range of the list.
-    pub fn range_of(&self, lo: usize, hi: usize) -> std::ops::Range<usize> {
-        let a = self.bead.partition_point(|&b| (b as usize) < lo);
-        let b = self.bead.partition_point(|&b| (b as usize) < hi);
-        a..b
-    }
-}
-
-/// Lists, for every sawtooth wall among the first 32 (those the near-wall sets cover),
-/// the segments each bead near it could test while it stays within `margin` of where
-/// it is now (relative to the wall's body at `bodies`), reusing `lists`' storage; or
-/// none, where `mode` says not to with `contacts` wall contacts last step. The caller
-/// makes them whenever it makes the near-wall sets (`near`), with the same margin.
-#[allow(clippy::too_many_arguments)]
-pub fn make(
-    mode: WallLists,
-    contacts: usize,
-    pos: &Vec3s,
-    radius: &[f64],
-    walls: &[Wall],
-    bodies: &[(Vec3, Vec3)],
-    near: &[u32],
-    margin: f64,
-    lists: &mut Vec<SawList>,
-) {
-    let saws = walls
-        .iter()
-        .take(32)
-        .filter(|w| matches!(w.shape, Shape::Sawtooth(_)))
-        .count();
-    let mask = walls
-        .iter()
-        .take(32)
-        .enumerate()
-        .filter(|(_, w)| matches!(w.shape, Shape::Sawtooth(_)))
-        .fold(0u32, |m, (wi, _)| m | 1 << wi);
-    let near_floor = near.iter().filter(|&&m| m & mask != 0).count();
-    if saws == 0 || !mode.list(contacts, near_floor) {
-        lists.clear();
-        return;
-    }
-    lists.resize_with(saws, SawList::default);
-    // a relative allowance on top covers rounding, as in the near-wall sets
-    let margin = margin * (1.0 + 1e-6);
-    let mut lists_it = lists.iter_mut();
-    for (wi, wall) in walls.iter().enumerate().take(32) {
-        let Shape::Sawtooth(st) = &wall.shape else {
-            continue;
-        };
-        let Some(l) = lists_it.next() else {
-            break;
-        };
-        l.clear();
-        l.wall = wi;
-        l.body = wall.body;
-        l.bounds = st.query_bounds();
-        let disp = bodies[wall.body].0;
-        for (i, (&m, &r)) in near.iter().zip(radius).enumerate() {
-            if m & (1 << wi) == 0 {
-                continue;
-            }
-            let p = pos.get(i) - disp;
-            let (x, z) = (p.x, p.z);
-            let slack = margin + 1e-12 * st.period();
-            st.segments_near(x, r, slack, |s| {
-                let g = st.segment(s);
-                // a segment (with the vertex ending it) farther than r + margin cannot be
-                // touched before the lists are made again: the test's roundings are
-                // far below the slack
-                let t = ((x - g.x0) * g.dx + (z - g.z0) * g.dz).clamp(0.0, g.len);
-                let (ex, ez) = (x - (g.x0 + t * g.dx), z - (g.z0 + t * g.dz));
-                let reach = r + slack;
-                if ex * ex + ez * ez > reach * reach {
-                    return;
-                }
-                // what the test takes from the other fields (see `test_all`)
-                debug_assert!(g.nx == -g.dz && g.nz == g.dx);
-                debug_assert!(
-                    (g.next_x0 == g.vx && g.next_z0 == g.vz)
-                        || (g.next_dx == 0.0 && g.next_dz == 0.0)
-                );
-                l.bead.push(i as u32);
-                l.seg.push(s as u32);
-                l.tooth.push(g.tooth);
-                l.x0.push(g.x0);
-                l.z0.push(g.z0);
-                l.dx.push(g.dx);
-                l.dz.push(g.dz);
-                l.len.push(g.len);
-                l.vx.push(g.vx);
-                l.vz.push(g.vz);
-                l.convex.push(if g.convex_end { 1.0 } else { 0.0 });
-                l.next_dx.push(g.next_dx);
-                l.next_dz.push(g.next_dz);
-            });
-        }
-    }
-}
 
 /// What the test found for a range of one list: per listed segment, what kind of hit
 /// (0: none, 1: the face, 2: the vertex ending it) and its values (face: the normal's x
@@ -334,22 +134,6 @@ impl Hits {
             }
         }
     }
-}
-
-/// Merges into `visit` (sorted, without repeats) the beads of `more` (the same), keeping
-/// it sorted and without repeats; `spare` is scratch.
-pub fn merge_beads(visit: &mut Vec<u32>, more: &[u32], spare: &mut Vec<u32>) {
-    spare.clear();
-    let (mut a, mut b) = (0, 0);
-    while a < visit.len() && b < more.len() {
-        let (x, y) = (visit[a], more[b]);
-        spare.push(x.min(y));
-        a += usize::from(x <= y);
-        b += usize::from(y <= x);
-    }
-    spare.extend_from_slice(&visit[a..]);
-    spare.extend_from_slice(&more[b..]);
-    std::mem::swap(visit, spare);
 }
 
 /// A range of a list's entries, each field cut to one length.
@@ -482,8 +266,10 @@ fn test_all(
 
 #[cfg(test)]
 mod tests {
+    use super::super::{make, WallLists};
     use super::*;
-    use crate::wall::Sawtooth;
+    use crate::soa::Vec3s;
+    use crate::wall::{Sawtooth, Shape, Wall};
 
     /// Beads near the paper's floor, listed at one place and tested at places within
     /// the margin of it: the hits are those of the query, bit for bit, at every width.
@@ -588,14 +374,6 @@ mod tests {
     }
 
     #[test]
-    fn auto_lists_where_few_touch() {
-        assert!(WallLists::Auto.list(100, 900));
-        assert!(!WallLists::Auto.list(1100, 980));
-        assert!(WallLists::Always.list(1100, 980));
-        assert!(!WallLists::Never.list(0, 980));
-    }
-
-    #[test]
     fn too_small_a_margin_misses_hits() {
         // the test above is able to fail: with no margin, beads that moved lose hits
         let st = Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid");
@@ -639,11 +417,11 @@ mod tests {
         h.test(&lists[0], 0..lists[0].len(), moved.view(), &radius, &body);
         let mut lost = 0;
         let (mut want, mut got) = (Vec::new(), Vec::new());
-        for i in 0..n {
+        for (i, &r) in radius.iter().enumerate() {
             want.clear();
             got.clear();
-            st.hits(moved.get(i), radius[i], &mut want);
-            h.take(&lists[0], i as u32, radius[i], &mut got);
+            st.hits(moved.get(i), r, &mut want);
+            h.take(&lists[0], i as u32, r, &mut got);
             lost += usize::from(got != want);
         }
         assert!(lost > 10, "{lost}");
