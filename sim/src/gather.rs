@@ -465,13 +465,7 @@ mod tests {
     fn touch_flags_pick_the_touching_and_the_touched_at_every_width() {
         // beads on a jittered line, some overlapping their neighbours; one pair of
         // coincident beads (distance 0: not a contact); a tile not full
-        let mut seed = 11u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::uniform(11);
         let n = 300;
         let mut pos = crate::soa::Vec3s::new();
         let radius: Vec<f64> = (0..n).map(|_| 0.5 + 0.1 * next()).collect();

@@ -28,6 +28,8 @@ pub mod simulation;
 pub mod soa;
 pub mod split;
 pub mod team;
+#[cfg(test)]
+mod testing;
 pub mod timestep;
 pub mod wall;
 pub mod wall_list;

@@ -174,20 +174,9 @@ mod tests {
     fn finds_exactly_the_pairs_within_reach() {
         // a lattice with random-ish jitter; compare with brute force
         let mut pos = Vec::new();
-        let mut s = 12345u64;
+        let mut next = crate::testing::uniform(12345);
         for _ in 0..400 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let a = (s >> 11) as f64 / (1u64 << 53) as f64;
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let b = (s >> 11) as f64 / (1u64 << 53) as f64;
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let c = (s >> 11) as f64 / (1u64 << 53) as f64;
+            let (a, b, c) = (next(), next(), next());
             pos.push(Vec3::new(a, b, c) * 0.01);
         }
         let radius = vec![0.25e-3; pos.len()];

@@ -158,15 +158,11 @@ mod tests {
     use crate::contact::{ContactModel, ModelSpec, MAX_HISTORY};
     use crate::material::PairParams;
 
-    /// A small deterministic generator (no dependency needed for test inputs).
-    struct Lcg(u64);
-    impl Lcg {
+    /// Test inputs in [0, 1) and in [-1, 1) ([`crate::testing::uniform`]).
+    struct Lcg<F: FnMut() -> f64>(F);
+    impl<F: FnMut() -> f64> Lcg<F> {
         fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+            (self.0)()
         }
         fn sym(&mut self) -> f64 {
             2.0 * self.next() - 1.0
@@ -185,7 +181,7 @@ mod tests {
             dt: 1.5e-6,
             pairs: &pairs,
         };
-        let mut rng = Lcg(7);
+        let mut rng = Lcg(crate::testing::uniform(7));
         let (mut slid, mut stuck, mut unloaded) = (0, 0, 0);
         let mut fused = Block::new(model.history_len());
         let mut parts = Block::new(model.history_len());

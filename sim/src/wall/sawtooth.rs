@@ -372,13 +372,7 @@ mod tests {
         // against asking every segment, for spheres all over and just around the teeth,
         // tooth boundaries included
         let s = paper();
-        let mut seed = 99u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::uniform(99);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         let mut touched = 0;
         for k in 0..200_000 {

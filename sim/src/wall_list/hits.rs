@@ -290,13 +290,7 @@ mod tests {
                 body: 0,
             },
         ];
-        let mut seed = 5u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::uniform(5);
         let margin = 0.15e-3;
         let n = 4000;
         let mut pos = Vec3s::new();
