@@ -417,15 +417,23 @@ fn chunk<K: Kernel>(
     );
     // with listed sawtooth segments, the beads near other walls and those with a hit
     sc.saw.resize_with(inp.saw.len(), Hits::default);
+    // (without lists, the near beads as they are: no copy on every step)
     let mut visit = std::mem::take(&mut sc.visit);
     visit.clear();
-    visit.extend_from_slice(&beads[lo..hi]);
+    if !inp.saw.is_empty() {
+        visit.extend_from_slice(&beads[lo..hi]);
+    }
     for (h, list) in sc.saw.iter_mut().zip(inp.saw) {
         let range = list.range_of(first, first + count);
         h.test(list, range, b.pos, b.radius, inp.bodies);
         crate::wall_list::merge_beads(&mut visit, h.beads(), &mut sc.spare);
     }
-    for &k in &visit {
+    let visited = if inp.saw.is_empty() {
+        &beads[lo..hi]
+    } else {
+        &visit[..]
+    };
+    for &k in visited {
         let (i, li) = (k as usize, k as usize - first);
         let (x, r) = (bpos.get(i), b.radius[i]);
         let (v, w) = (m.vel.get(li), m.omega.get(li));
