@@ -13,7 +13,6 @@ use crate::contact::kernel::{Block, Geometry, Kernel, BLOCK};
 use crate::contact::{PartContext, MAX_HISTORY};
 use crate::gather::Worst;
 use crate::history::{History, WallCursor, WallHistory, WallKey};
-use crate::integrate::{self, widest};
 use crate::material::MaterialTable;
 use crate::particles::Particles;
 use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
@@ -158,23 +157,23 @@ impl Found {
 }
 
 /// The beads' fields the pass only reads.
-struct Fixed<'a> {
-    id: &'a [u64],
-    pos: Vec3sRef<'a>,
-    radius: &'a [f64],
-    mass: &'a [f64],
-    inv_mass: &'a [f64],
-    inv_inertia: &'a [f64],
-    material: &'a [crate::material::MaterialId],
+pub(crate) struct Fixed<'a> {
+    pub id: &'a [u64],
+    pub pos: Vec3sRef<'a>,
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    pub material: &'a [crate::material::MaterialId],
 }
 
 /// The beads' fields the pass writes, for one chunk.
-struct Moving<'a> {
-    vel: Vec3sMut<'a>,
-    omega: Vec3sMut<'a>,
-    force: Vec3sMut<'a>,
-    torque: Vec3sMut<'a>,
-    spin: &'a mut [f64],
+pub(crate) struct Moving<'a> {
+    pub vel: Vec3sMut<'a>,
+    pub omega: Vec3sMut<'a>,
+    pub force: Vec3sMut<'a>,
+    pub torque: Vec3sMut<'a>,
+    pub spin: &'a mut [f64],
 }
 
 /// Runs the pass over `p` in the chunks that `bounds` gives (beads `bounds[c]..bounds[c +
@@ -490,9 +489,9 @@ fn chunk<K: Kernel>(
     flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
     sc.visit = visit;
 
-    found.then_close(close_widest(
+    found.then_close(crate::closing::close_widest(
         crate::contact::isa::Isa::detected(),
-        Closing {
+        crate::closing::Closing {
             gravity: inp.gravity,
             sinks: inp.sinks,
             bodies: inp.bodies,
@@ -502,88 +501,5 @@ fn chunk<K: Kernel>(
         first,
         &mut m,
     ));
-    found
-}
-
-/// What closing the step reads besides the beads.
-#[derive(Clone, Copy)]
-struct Closing<'a> {
-    gravity: Vec3,
-    sinks: &'a [Sink],
-    bodies: &'a [(Vec3, Vec3)],
-    kick: Option<(f64, f64)>,
-}
-
-widest! {
-    /// [`close`] on `isa`.
-    fn close_widest(
-        inp: Closing<'_>,
-        b: &Fixed<'_>,
-        first: usize,
-        m: &mut Moving<'_>,
-    ) -> (bool, bool) = close
-}
-
-/// Closes the step for beads `first..first + m.spin.len()`, whose forces are complete:
-/// adds gravity, notes beads past a sink, gives the second half kick and the state check
-/// ([`integrate::kick_all`]). Loops over all the chunk's beads at once, so that they
-/// vectorise; each bead gets the same operations as one at a time. Returns whether a
-/// bead is past a sink and whether one failed the check.
-#[inline(always)]
-fn close(inp: Closing<'_>, b: &Fixed<'_>, first: usize, m: &mut Moving<'_>) -> (bool, bool) {
-    let mut found = (false, false);
-    let n = m.spin.len();
-    let (mass, radius) = (&b.mass[first..first + n], &b.radius[first..first + n]);
-    let (px, py, pz) = (
-        &b.pos.x[first..first + n],
-        &b.pos.y[first..first + n],
-        &b.pos.z[first..first + n],
-    );
-    {
-        let g = inp.gravity;
-        let (fx, fy, fz) = (
-            &mut m.force.x[..n],
-            &mut m.force.y[..n],
-            &mut m.force.z[..n],
-        );
-        for i in 0..n {
-            fx[i] += g.x * mass[i];
-            fy[i] += g.y * mass[i];
-            fz[i] += g.z * mass[i];
-        }
-    }
-    for sink in inp.sinks {
-        let (d, a) = (inp.bodies[sink.body].0, sink.axis);
-        let mut past = false;
-        for i in 0..n {
-            // Vec3::dot's sum, in its order
-            let along = ((px[i] - d.x) * a.x + (py[i] - d.y) * a.y) + (pz[i] - d.z) * a.z;
-            past |= along > sink.beyond + radius[i];
-        }
-        found.0 |= past;
-    }
-    let Some((h, lim2)) = inp.kick else {
-        return found;
-    };
-    let mut k = integrate::Kick {
-        vel: m.vel.reborrow(),
-        omega: m.omega.reborrow(),
-        force: m.force.reborrow(),
-        torque: m.torque.reborrow(),
-        spin: m.spin,
-        inv_mass: &b.inv_mass[first..first + n],
-        inv_inertia: &b.inv_inertia[first..first + n],
-    };
-    integrate::kick_all::<false>(&mut k, h);
-    let (vx, vy, vz) = (&m.vel.x[..n], &m.vel.y[..n], &m.vel.z[..n]);
-    let (wx, wy, wz) = (&m.omega.x[..n], &m.omega.y[..n], &m.omega.z[..n]);
-    let mut bad = false;
-    for i in 0..n {
-        // integrate::sane, term by term
-        let v2 = (vx[i] * vx[i] + vy[i] * vy[i]) + vz[i] * vz[i];
-        let sum = px[i] + py[i] + pz[i] + wx[i] + wy[i] + wz[i];
-        bad |= !(v2 <= lim2 && sum.is_finite());
-    }
-    found.1 |= bad;
     found
 }

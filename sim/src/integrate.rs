@@ -30,7 +30,7 @@ fn kick_spin(omega: Vec3, torque: Vec3, resist: f64, h_inv_i: f64) -> Vec3 {
 /// definition [`kick_all`] is held to.
 #[cfg(test)]
 #[allow(clippy::too_many_arguments)]
-fn kick_one(
+pub(crate) fn kick_one(
     v: &mut Vec3,
     w: &mut Vec3,
     force: Vec3,
@@ -74,25 +74,35 @@ pub(crate) struct Kick<'a> {
 pub(crate) fn kick_all<const ZERO: bool>(k: &mut Kick<'_>, h: f64) {
     let n = k.spin.len();
     kick3::<ZERO>(&mut k.vel, &mut k.force, &k.inv_mass[..n], h);
-    kick3::<ZERO>(&mut k.omega, &mut k.torque, &k.inv_inertia[..n], h);
-    let (wx, wy, wz) = (
-        &mut k.omega.x[..n],
-        &mut k.omega.y[..n],
-        &mut k.omega.z[..n],
-    );
-    let ii = &k.inv_inertia[..n];
-    let spin = &mut k.spin[..n];
+    kick_spins::<ZERO>(&mut k.omega, &mut k.torque, k.spin, &k.inv_inertia[..n], h);
+}
+
+/// The rotational part of a half kick of h for each of `ii.len()` beads: omega += T h/I,
+/// then the spin capped by the resistance as `kick_spin` does (and with `ZERO` the
+/// torque and resistance zeroed), in one loop that vectorises (the root and the division
+/// taken for every lane, the result kept where a resistance acts).
+#[inline(always)]
+pub(crate) fn kick_spins<const ZERO: bool>(
+    omega: &mut Vec3sMut<'_>,
+    torque: &mut Vec3sMut<'_>,
+    spin: &mut [f64],
+    ii: &[f64],
+    h: f64,
+) {
+    let n = ii.len();
+    let (wx, wy, wz) = (&mut omega.x[..n], &mut omega.y[..n], &mut omega.z[..n]);
+    let (tx, ty, tz) = (&mut torque.x[..n], &mut torque.y[..n], &mut torque.z[..n]);
+    let spin = &mut spin[..n];
     for i in 0..n {
-        let stop = spin[i] * (h * ii[i]);
+        let c = h * ii[i];
+        let w = Vec3::new(wx[i] + tx[i] * c, wy[i] + ty[i] * c, wz[i] + tz[i] * c);
+        let stop = spin[i] * c;
         if ZERO {
+            (tx[i], ty[i], tz[i]) = (0.0, 0.0, 0.0);
             spin[i] = 0.0;
         }
-        if resists(stop) {
-            let w = cap_spin(Vec3::new(wx[i], wy[i], wz[i]), stop);
-            wx[i] = w.x;
-            wy[i] = w.y;
-            wz[i] = w.z;
-        }
+        let w = if resists(stop) { cap_spin(w, stop) } else { w };
+        (wx[i], wy[i], wz[i]) = (w.x, w.y, w.z);
     }
 }
 
@@ -202,28 +212,64 @@ struct FirstHalf<'a> {
     ref_pos: Option<Vec3sRef<'a>>,
 }
 
-/// One chunk's first half: kick, drift, zeroing and list check.
+/// One chunk's first half: kick, drift, zeroing and list check, in two loops over the
+/// beads (each array read and written once: as five loops, each re-read the arrays the
+/// one before had written). Each bead gets `kick_one`'s operations in its order, so
+/// the same bits.
 #[inline(always)]
 fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool {
-    let FirstHalf {
-        kick: mut k,
-        pos,
-        ref_pos,
-    } = b;
-    let n = k.spin.len();
-    kick_all::<true>(&mut k, 0.5 * dt);
-    let (vx, vy, vz) = (&k.vel.x[..n], &k.vel.y[..n], &k.vel.z[..n]);
-    let (xx, xy, xz) = (&mut pos.x[..n], &mut pos.y[..n], &mut pos.z[..n]);
-    for i in 0..n {
-        xx[i] += vx[i] * dt;
-        xy[i] += vy[i] * dt;
-        xz[i] += vz[i] * dt;
+    match b.ref_pos {
+        Some(r) => first_half_loop::<true>(b.kick, b.pos, r, dt, lim2),
+        None => first_half_loop::<false>(b.kick, b.pos, NO_REFS, dt, lim2),
     }
+}
+
+/// No reference positions: the list is not checked.
+const NO_REFS: Vec3sRef<'static> = Vec3sRef {
+    x: &[],
+    y: &[],
+    z: &[],
+};
+
+/// [`first_half_chunk`]'s loop, with or without (`CHECK`) the list check against `r`.
+#[inline(always)]
+fn first_half_loop<const CHECK: bool>(
+    k: Kick<'_>,
+    pos: Vec3sMut<'_>,
+    r: Vec3sRef<'_>,
+    dt: f64,
+    lim2: f64,
+) -> bool {
+    let n = k.spin.len();
+    let h = 0.5 * dt;
+    let Kick {
+        vel,
+        mut omega,
+        force,
+        mut torque,
+        spin,
+        inv_mass,
+        inv_inertia,
+    } = k;
+    let (vx, vy, vz) = (&mut vel.x[..n], &mut vel.y[..n], &mut vel.z[..n]);
+    let (fx, fy, fz) = (&mut force.x[..n], &mut force.y[..n], &mut force.z[..n]);
+    let (xx, xy, xz) = (&mut pos.x[..n], &mut pos.y[..n], &mut pos.z[..n]);
+    let (im, ii) = (&inv_mass[..n], &inv_inertia[..n]);
+    let m = if CHECK { n } else { 0 };
+    let (rx, ry, rz) = (&r.x[..m], &r.y[..m], &r.z[..m]);
+    // two loops, the spin's and the rest: one loop over all the arrays has more
+    // pointers than there are registers and was not vectorised
+    kick_spins::<true>(&mut omega, &mut torque, spin, ii, h);
     let mut moved = false;
-    if let Some(r) = ref_pos {
-        let (rx, ry, rz) = (&r.x[..n], &r.y[..n], &r.z[..n]);
-        for i in 0..n {
-            let (dx, dy, dz) = (xx[i] - rx[i], xy[i] - ry[i], xz[i] - rz[i]);
+    for i in 0..n {
+        let a = h * im[i];
+        let v = (vx[i] + fx[i] * a, vy[i] + fy[i] * a, vz[i] + fz[i] * a);
+        (vx[i], vy[i], vz[i]) = v;
+        (fx[i], fy[i], fz[i]) = (0.0, 0.0, 0.0);
+        let x = (xx[i] + v.0 * dt, xy[i] + v.1 * dt, xz[i] + v.2 * dt);
+        (xx[i], xy[i], xz[i]) = x;
+        if CHECK {
+            let (dx, dy, dz) = (x.0 - rx[i], x.1 - ry[i], x.2 - rz[i]);
             moved |= (dx * dx + dy * dy) + dz * dz > lim2;
         }
     }

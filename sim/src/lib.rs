@@ -9,6 +9,7 @@ pub mod alloc;
 pub mod bead_pass;
 pub mod builder;
 pub mod checkpoint;
+mod closing;
 pub mod contact;
 pub mod effects;
 pub mod error;
