@@ -1,12 +1,12 @@
-//! The per-bead stage that closes a step, one pass over the beads doing what used to be
-//! three: find and compute each bead's wall contacts (adding them to the pair stage's
-//! sums), add gravity, and give the second half kick with the state check. It also notes
-//! whether any bead is past a sink, so the next step's exchange can skip its own pass
-//! over the beads when none is.
+//! The per-bead stage that closes a step: find and compute the beads' wall contacts, wall
+//! by wall over the beads near each (adding them to the pair stage's sums), then add
+//! gravity and give the second half kick with the state check ([`crate::closing`]). It
+//! also notes whether any bead is past a sink, so the next step's exchange can skip its
+//! own pass over the beads when none is.
 //!
 //! Beads are independent here (each reads only its own state), so threads take the same
 //! contiguous chunks of beads as in the pair stage; each chunk keeps its wall contacts
-//! for its next pass, and they are joined in chunk order only when needed
+//! for its next pass, and they are joined in key order only when needed
 //! ([`WallContacts`]): the result is the same bits for any number of chunks.
 
 use crate::contact::kernel::{Block, Geometry, Kernel, BLOCK};
@@ -32,13 +32,11 @@ pub struct BeadInputs<'a, K> {
     pub bodies: &'a [(Vec3, Vec3)],
     pub sinks: &'a [Sink],
     pub gravity: Vec3,
-    /// Per bead, the walls it may touch (bit w for wall w; walls from 32 on are always
-    /// looked at). See [`near_walls`].
-    pub near: &'a [u32],
-    /// The beads that may touch a wall, in increasing index ([`beads_near`]), leaving
-    /// out those near only listed sawtooth walls (`saw`), which are visited where the
-    /// list's test finds a hit.
-    pub near_beads: &'a [u32],
+    /// Per wall below 32, the beads that may touch it, in increasing index
+    /// ([`beads_by_wall`] of the sets of [`near_walls`]; none for listed sawtooth walls,
+    /// whose beads are those the list's test finds a hit for). Every bead looks at the
+    /// walls from 32 on.
+    pub by_wall: &'a [Vec<u32>],
     /// The sawtooth walls' listed segments, made with `near` (none: those walls are
     /// queried bead by bead).
     pub saw: &'a [SawList],
@@ -61,9 +59,6 @@ pub struct ChunkScratch {
     block: Option<Box<Block>>,
     /// This step's tests of the listed sawtooth segments, one per list.
     saw: Vec<Hits>,
-    /// The beads this pass visits, and scratch for making that list.
-    visit: Vec<u32>,
-    spare: Vec<u32>,
 }
 
 /// The wall contacts from one step to the next: one history, or, after a pass in chunks,
@@ -119,7 +114,8 @@ impl WallContacts {
     }
 }
 
-/// The chunks' contacts, in chunk order, in place of those of `into`.
+/// The chunks' contacts in place of those of `into`, in key order (each chunk's are in
+/// key order, by wall first, so the chunks' are interleaved).
 fn concat(chunks: &[ChunkScratch], into: &mut WallHistory) {
     into.keys.clear();
     into.data.clear();
@@ -127,6 +123,7 @@ fn concat(chunks: &[ChunkScratch], into: &mut WallHistory) {
         into.keys.extend_from_slice(&sc.old.keys);
         into.data.extend_from_slice(&sc.old.data);
     }
+    into.sort();
 }
 
 /// What a pass found.
@@ -325,22 +322,21 @@ pub fn near_walls(
     }));
 }
 
-/// The beads whose set of near walls is not empty (all of them when there are walls
-/// from 32 on, which are always looked at), leaving out the walls of `skip` (bit w:
-/// wall w), in increasing index.
-pub fn beads_near(near: &[u32], walls: usize, skip: u32, out: &mut Vec<u32>) {
-    let valid = if walls >= 32 {
-        u32::MAX
-    } else {
-        (1u32 << walls) - 1
-    } & !skip;
-    out.clear();
-    out.extend(
-        (0u32..)
-            .zip(near)
-            .filter(|&(_, &m)| m & valid != 0 || walls > 32)
-            .map(|(i, _)| i),
-    );
+/// Per wall below 32 (and below `walls`), the beads whose set of near walls has it, in
+/// increasing index; none for the walls of `skip` (bit w: wall w).
+pub fn beads_by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u32>>) {
+    out.resize_with(walls.min(32), Vec::new);
+    for (w, beads) in out.iter_mut().enumerate() {
+        beads.clear();
+        if skip & (1 << w) == 0 {
+            beads.extend(
+                (0u32..)
+                    .zip(near)
+                    .filter(|&(_, &m)| m & (1 << w) != 0)
+                    .map(|(i, _)| i),
+            );
+        }
+    }
 }
 
 /// Runs the kernel over the block, keeps the history and adds each output to its bead
@@ -369,8 +365,27 @@ fn flush<K: Kernel>(
     b.len = 0;
 }
 
-/// Beads `first..first + m.vel.len()`: per bead its wall contacts, in blocks, added to
-/// the pair stage's sums; then per bead gravity and the kick.
+/// Where a chunk's wall contacts go: their keys and history (in contact order, the
+/// history kept by the kernel's flush), the kernel's block, and the largest overlap.
+struct Out<'a> {
+    keys: &'a mut Vec<WallKey>,
+    data: &'a mut Vec<History>,
+    block: &'a mut Block,
+    worst: Worst,
+}
+
+impl Out<'_> {
+    /// Adds a contact to the block, its history slot the next of `data`.
+    #[inline(always)]
+    fn push(&mut self, key: WallKey, g: &Geometry, p: &crate::material::PairParams, hist: History) {
+        self.block.push(self.keys.len() as u32, g, p, &hist);
+        self.keys.push(key);
+        self.data.push(hist);
+    }
+}
+
+/// Beads `first..first + m.vel.len()`: per wall the contacts of its near beads, in
+/// blocks, added to the pair stage's sums; then per bead gravity and the kick.
 #[inline(always)]
 fn chunk<K: Kernel>(
     inp: &BeadInputs<'_, K>,
@@ -397,97 +412,121 @@ fn chunk<K: Kernel>(
         spin: &mut spin[..count],
     };
     let bpos = b.pos.cut(b.radius.len());
-    sc.keys.clear();
-    sc.data.clear();
-    let mut found = Found::default();
-    let mut cursor = WallCursor::starting_at(old_walls, first as u32);
-    let block = sc.block.get_or_insert_with(|| Block::new(old_walls.stride));
+    let ChunkScratch {
+        keys,
+        data,
+        hits,
+        block,
+        saw,
+        ..
+    } = sc;
+    keys.clear();
+    data.clear();
+    let block = block.get_or_insert_with(|| Block::new(old_walls.stride));
     block.stride = old_walls.stride.min(MAX_HISTORY);
     block.len = 0;
-    let params = inp.ctx.pairs;
-    let nw = inp.walls.len();
-    let valid = if nw >= 32 { u32::MAX } else { (1u32 << nw) - 1 };
-    // only the beads that may touch a wall: most beads of a bed touch none, and a test
-    // per bead of whether it does was mispredicted about one bead in two
-    let beads = inp.near_beads;
-    let (lo, hi) = (
-        beads.partition_point(|&k| (k as usize) < first),
-        beads.partition_point(|&k| (k as usize) < first + count),
-    );
-    // with listed sawtooth segments, the beads near other walls and those with a hit
-    sc.saw.resize_with(inp.saw.len(), Hits::default);
-    // (without lists, the near beads as they are: no copy on every step)
-    let mut visit = std::mem::take(&mut sc.visit);
-    visit.clear();
-    if !inp.saw.is_empty() {
-        visit.extend_from_slice(&beads[lo..hi]);
-    }
-    for (h, list) in sc.saw.iter_mut().zip(inp.saw) {
-        let range = list.range_of(first, first + count);
-        h.test(list, range, b.pos, b.radius, inp.bodies);
-        crate::wall_list::merge_beads(&mut visit, h.beads(), &mut sc.spare);
-    }
-    let visited = if inp.saw.is_empty() {
-        &beads[lo..hi]
-    } else {
-        &visit[..]
+    let mut out = Out {
+        keys,
+        data,
+        block,
+        worst: Worst::default(),
     };
-    for &k in visited {
-        let (i, li) = (k as usize, k as usize - first);
-        let (x, r) = (bpos.get(i), b.radius[i]);
-        let (v, w) = (m.vel.get(li), m.omega.get(li));
-        let mut near = inp.near[i] & valid;
-        let far = inp.walls.len() > 32;
-        let mut wi = 0usize;
-        loop {
-            // the near walls in increasing index (bit w: wall w), then any from 32 on
-            if near != 0 {
-                wi = near.trailing_zeros() as usize;
-                near &= near - 1;
-            } else if far && wi < inp.walls.len() {
-                wi = wi.max(31) + 1;
-                if wi >= inp.walls.len() {
-                    break;
+    saw.resize_with(inp.saw.len(), Hits::default);
+    let end = first + count;
+    // wall by wall over the beads near each: a bead's contacts are still summed in
+    // increasing wall index (the same bits as bead by bead), and each wall's loop is
+    // one shape, one body and one history run (bead by bead, the walk over each bead's
+    // near walls was mispredicted)
+    for (wi, wall) in inp.walls.iter().enumerate() {
+        let (disp, bvel) = inp.bodies[wall.body];
+        let mut cursor = WallCursor::for_wall(old_walls, wi as u32, first as u32);
+        let pair = |i: usize| inp.materials.pair_index(b.material[i], wall.material);
+        let mut one = |i: usize, h: &WallHit, out: &mut Out<'_>, m: &mut Moving<'_>| {
+            let r = b.radius[i];
+            let (v, w) = (m.vel.get(i - first), m.omega.get(i - first));
+            let vrel = v - bvel + (w * r).cross(&h.normal);
+            let key = WallKey {
+                particle: i as u32,
+                wall: wi as u32,
+                feature: h.feature,
+            };
+            let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
+            let pair = pair(i);
+            let g = Geometry::new(
+                i as u32, wi as u32, true, pair, h.normal, h.overlap, r, b.mass[i], r, 0.0, vrel,
+            );
+            out.push(key, &g, &inp.ctx.pairs[pair as usize], hist);
+            out.worst.see(h.overlap, r, b.id[i]);
+            if out.block.is_full() {
+                flush(inp.kernel, &inp.ctx, out.block, out.data, first, m);
+            }
+        };
+        if let Some(l) = inp.saw.iter().position(|l| l.wall == wi) {
+            // listed segments: this step's test gives the beads with a hit
+            let (h, list) = (&mut saw[l], &inp.saw[l]);
+            h.test(list, list.range_of(first, end), b.pos, b.radius, inp.bodies);
+            for n in 0..h.beads().len() {
+                let k = h.beads()[n];
+                let i = k as usize;
+                hits.clear();
+                h.take(list, k, b.radius[i], hits);
+                for hit in hits.iter() {
+                    one(i, hit, &mut out, &mut m);
                 }
-            } else {
-                break;
             }
-            let wall = &inp.walls[wi];
-            let (disp, bvel) = inp.bodies[wall.body];
-            sc.hits.clear();
-            match &wall.shape {
-                Shape::Plane(pl) => sc.hits.extend(pl.hit(x - disp, r)),
-                Shape::Sawtooth(st) => match inp.saw.iter().position(|l| l.wall == wi) {
-                    Some(l) => sc.saw[l].take(&inp.saw[l], k, r, &mut sc.hits),
-                    None => st.hits(x - disp, r, &mut sc.hits),
-                },
-                shape => shape.hits(x - disp, r, &mut sc.hits),
-            }
-            for h in &sc.hits {
-                let n = h.normal;
-                let vrel = v - bvel + (w * r).cross(&n);
-                let key = WallKey {
-                    particle: i as u32,
-                    wall: wi as u32,
-                    feature: h.feature,
-                };
-                let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
-                let pair = inp.materials.pair_index(b.material[i], wall.material);
-                let g = Geometry::new(
-                    i as u32, wi as u32, true, pair, n, h.overlap, r, b.mass[i], r, 0.0, vrel,
+            continue;
+        }
+        let all;
+        let beads = match inp.by_wall.get(wi) {
+            Some(near) => {
+                let (lo, hi) = (
+                    near.partition_point(|&k| (k as usize) < first),
+                    near.partition_point(|&k| (k as usize) < end),
                 );
-                block.push(sc.keys.len() as u32, &g, &params[pair as usize], &hist);
-                sc.keys.push(key);
-                sc.data.push(hist);
-                found.worst.see(h.overlap, r, b.id[i]);
-                if block.is_full() {
-                    flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
+                &near[lo..hi]
+            }
+            // walls from 32 on have no near sets: every bead looks at them
+            None => {
+                all = (first as u32..end as u32).collect::<Vec<_>>();
+                &all[..]
+            }
+        };
+        match &wall.shape {
+            Shape::Plane(pl) => {
+                for &k in beads {
+                    let i = k as usize;
+                    if let Some(h) = pl.hit(bpos.get(i) - disp, b.radius[i]) {
+                        one(i, &h, &mut out, &mut m);
+                    }
+                }
+            }
+            Shape::Sawtooth(st) => {
+                for &k in beads {
+                    let i = k as usize;
+                    hits.clear();
+                    st.hits(bpos.get(i) - disp, b.radius[i], hits);
+                    for hit in hits.iter() {
+                        one(i, hit, &mut out, &mut m);
+                    }
+                }
+            }
+            shape => {
+                for &k in beads {
+                    let i = k as usize;
+                    hits.clear();
+                    shape.hits(bpos.get(i) - disp, b.radius[i], hits);
+                    for hit in hits.iter() {
+                        one(i, hit, &mut out, &mut m);
+                    }
                 }
             }
         }
     }
-    flush(inp.kernel, &inp.ctx, block, &mut sc.data, first, &mut m);
-    sc.visit = visit;
+    flush(inp.kernel, &inp.ctx, out.block, out.data, first, &mut m);
+    let mut found = Found {
+        worst: out.worst,
+        ..Found::default()
+    };
 
     found.then_close(crate::closing::close_widest(
         crate::contact::isa::Isa::detected(),
@@ -502,4 +541,24 @@ fn chunk<K: Kernel>(
         &mut m,
     ));
     found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beads_by_wall_lists_each_wall_s_beads_and_skips_listed_walls() {
+        // bead 0 near walls 0 and 2, bead 1 none, bead 2 wall 2, bead 3 walls 0 and 1
+        let near = [0b101, 0, 0b100, 0b011];
+        let mut by = vec![vec![9]; 7];
+        beads_by_wall(&near, 3, 0, &mut by);
+        assert_eq!(by, vec![vec![0, 3], vec![3], vec![0, 2]]);
+        beads_by_wall(&near, 3, 0b001, &mut by);
+        assert_eq!(by, vec![vec![], vec![3], vec![0, 2]]);
+        // walls from 32 on have no lists
+        beads_by_wall(&near, 40, 0, &mut by);
+        assert_eq!(by.len(), 32);
+        assert!(by[5].is_empty());
+    }
 }

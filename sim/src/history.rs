@@ -1,5 +1,5 @@
 //! Per-contact history storage and its carry-over. Pair history lives beside the Verlet
-//! list (one slot per listed pair); wall history is keyed by (particle, wall, feature).
+//! list (one slot per listed pair); wall history is keyed by (wall, particle, feature).
 //! Both are kept sorted, so carrying history across a list rebuild or a particle removal
 //! is a linear merge: no hashing, no allocation once warm. Each slot is a fixed-size
 //! array, so moving history to and from a contact is one copy of 64 bytes.
@@ -105,17 +105,30 @@ pub fn renumber_pairs(
     hist.touching.resize(pairs.len(), true);
 }
 
-/// Identity of a wall contact.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
+/// Identity of a wall contact. Ordered by wall, then particle, then feature: the bead
+/// pass goes wall by wall, so each wall's contacts are one run of the history.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct WallKey {
     pub particle: u32,
     pub wall: u32,
     pub feature: u32,
 }
 
-/// History of the wall contacts of the last step, sorted by key.
+impl Ord for WallKey {
+    #[inline(always)]
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        (self.wall, self.particle, self.feature).cmp(&(o.wall, o.particle, o.feature))
+    }
+}
+
+impl PartialOrd for WallKey {
+    #[inline(always)]
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+/// History of the wall contacts of the last step, sorted by key ([`WallKey`]'s order).
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct WallHistory {
     pub stride: usize,
@@ -129,6 +142,25 @@ impl WallHistory {
             stride,
             ..Default::default()
         }
+    }
+
+    /// Puts the contacts in key order (a history saved before the keys were ordered by
+    /// wall first, or joined from chunks).
+    pub fn sort(&mut self) {
+        if self.keys.is_sorted() {
+            return;
+        }
+        let mut kept: Vec<(WallKey, History)> = self
+            .keys
+            .iter()
+            .copied()
+            .zip(self.data.iter().copied())
+            .collect();
+        kept.sort_unstable_by_key(|(k, _)| *k);
+        self.keys.clear();
+        self.keys.extend(kept.iter().map(|(k, _)| *k));
+        self.data.clear();
+        self.data.extend(kept.iter().map(|(_, h)| *h));
     }
 
     /// Renumbers particles after a removal and drops the removed ones' contacts.
@@ -185,9 +217,11 @@ impl<'a> WallCursor<'a> {
         WallCursor { hist, k: 0 }
     }
 
-    /// A cursor for keys of particles `first` and above.
-    pub fn starting_at(hist: &'a WallHistory, first: u32) -> Self {
-        let k = hist.keys.partition_point(|key| key.particle < first);
+    /// A cursor for the keys of wall `wall` and particles `first` and above.
+    pub fn for_wall(hist: &'a WallHistory, wall: u32, first: u32) -> Self {
+        let k = hist
+            .keys
+            .partition_point(|key| (key.wall, key.particle) < (wall, first));
         WallCursor { hist, k }
     }
 
@@ -241,5 +275,45 @@ mod tests {
         remap_pairs(&mut pairs, &mut h, &[0, u32::MAX, 1]);
         assert_eq!(pairs, vec![[0, 1]]);
         assert_eq!(h.data, vec![slot(2.0)]);
+    }
+
+    #[test]
+    fn wall_keys_order_by_wall_first_and_sort_keeps_each_history() {
+        let key = |particle, wall, feature| WallKey {
+            particle,
+            wall,
+            feature,
+        };
+        let slot = |a: f64| {
+            let mut x = [0.0; MAX_HISTORY];
+            x[0] = a;
+            x
+        };
+        // as a build that ordered by particle first saved them
+        let mut h = WallHistory::new(1);
+        h.keys = vec![
+            key(0, 1, 0),
+            key(0, 2, 4),
+            key(1, 0, 0),
+            key(1, 2, 2),
+            key(1, 2, 3),
+        ];
+        h.data = (0..5).map(|k| slot(k as f64)).collect();
+        h.sort();
+        assert_eq!(
+            h.keys,
+            vec![
+                key(1, 0, 0),
+                key(0, 1, 0),
+                key(0, 2, 4),
+                key(1, 2, 2),
+                key(1, 2, 3)
+            ]
+        );
+        assert_eq!(h.data, [2.0, 0.0, 1.0, 3.0, 4.0].map(slot).to_vec());
+        // a cursor for wall 2 from particle 1 finds that wall's contacts of particle 1 only
+        let mut c = WallCursor::for_wall(&h, 2, 1);
+        assert_eq!(c.find(key(0, 2, 4)), None);
+        assert_eq!(c.find(key(1, 2, 3)), Some(&slot(4.0)));
     }
 }

@@ -62,7 +62,7 @@ pub struct Simulation {
     /// Per bead, the walls it may touch; made again when `near_dirty` or a body has
     /// moved too far from `near_disp`.
     near: Vec<u32>,
-    near_beads: Vec<u32>,
+    by_wall: Vec<Vec<u32>>,
     /// The sawtooth walls' segments listed per bead, made with `near`.
     saw_lists: Vec<crate::wall_list::SawList>,
     wall_lists: crate::wall_list::WallLists,
@@ -130,7 +130,7 @@ impl Simulation {
             busy: Vec::new(),
             pairs_dirty: true,
             near: Vec::new(),
-            near_beads: Vec::new(),
+            by_wall: Vec::new(),
             saw_lists: Vec::new(),
             wall_lists: crate::wall_list::WallLists::Auto,
             near_disp: Vec::new(),
@@ -219,7 +219,10 @@ impl Simulation {
             self.neighbors.invalidate();
         }
         self.pair_hist = s.pair_history;
-        self.walls.set(s.wall_history);
+        // in key order, whichever order the saving build kept them in
+        let mut walls = s.wall_history;
+        walls.sort();
+        self.walls.set(walls);
         self.inserters = s.inserters;
         self.pairs_dirty = true;
         self.sink_hint = None;
@@ -422,7 +425,7 @@ impl Simulation {
             if self.near.len() != n {
                 self.near.clear();
                 self.near.resize(n, u32::MAX);
-                bead_pass::beads_near(&self.near, self.world.walls.len(), 0, &mut self.near_beads);
+                bead_pass::beads_by_wall(&self.near, self.world.walls.len(), 0, &mut self.by_wall);
             }
         } else if self.near_dirty || body_moved || self.near.len() != n {
             bead_pass::near_walls(
@@ -449,11 +452,11 @@ impl Simulation {
                 .extend(self.body_state.iter().map(|(d, _)| *d));
             self.near_dirty = false;
             let listed = self.saw_lists.iter().fold(0u32, |m, l| m | 1 << l.wall);
-            bead_pass::beads_near(
+            bead_pass::beads_by_wall(
                 &self.near,
                 self.world.walls.len(),
                 listed,
-                &mut self.near_beads,
+                &mut self.by_wall,
             );
         }
         t = self.timers.add(Stage::NeighborSearch, t);
@@ -490,8 +493,7 @@ impl Simulation {
             bodies: &self.body_state,
             sinks: &self.world.sinks,
             gravity: self.world.gravity,
-            near: &self.near,
-            near_beads: &self.near_beads,
+            by_wall: &self.by_wall,
             saw: &self.saw_lists,
             kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
         };

@@ -206,37 +206,9 @@ pub fn make(
     }
 }
 
-/// Merges into `visit` (sorted, without repeats) the beads of `more` (the same), keeping
-/// it sorted and without repeats; `spare` is scratch.
-pub fn merge_beads(visit: &mut Vec<u32>, more: &[u32], spare: &mut Vec<u32>) {
-    spare.clear();
-    let (mut a, mut b) = (0, 0);
-    while a < visit.len() && b < more.len() {
-        let (x, y) = (visit[a], more[b]);
-        spare.push(x.min(y));
-        a += usize::from(x <= y);
-        b += usize::from(y <= x);
-    }
-    spare.extend_from_slice(&visit[a..]);
-    spare.extend_from_slice(&more[b..]);
-    std::mem::swap(visit, spare);
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn merged_beads_are_sorted_without_repeats() {
-        let (mut visit, mut spare) = (vec![1, 4, 9], Vec::new());
-        merge_beads(&mut visit, &[0, 4, 5, 12], &mut spare);
-        assert_eq!(visit, vec![0, 1, 4, 5, 9, 12]);
-        merge_beads(&mut visit, &[], &mut spare);
-        assert_eq!(visit, vec![0, 1, 4, 5, 9, 12]);
-        let mut empty = Vec::new();
-        merge_beads(&mut empty, &[3, 7], &mut spare);
-        assert_eq!(empty, vec![3, 7]);
-    }
 
     #[test]
     fn auto_lists_where_few_touch() {
