@@ -39,14 +39,27 @@ struct Task {
     run: unsafe fn(*const (), usize),
 }
 
-/// One thread's mailbox, on its own cache lines.
+/// One thread's mailbox, on its own cache lines: what the owner writes (the task and
+/// its number) on one, what the thread writes (the number it finished) on another, so
+/// that the owner's spinning on the one does not pull the other away from the thread.
 #[repr(align(128))]
 struct Seat {
     /// Number of the last task posted to the thread, and of the last it finished.
     posted: AtomicU64,
-    finished: AtomicU64,
     task: UnsafeCell<Option<Task>>,
     sleeping: AtomicBool,
+    finished: OwnLine<AtomicU64>,
+}
+
+/// A value on cache lines of its own.
+#[repr(align(128))]
+struct OwnLine<T>(T);
+
+impl<T> std::ops::Deref for OwnLine<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
 }
 
 // SAFETY: `task` is written only by the team's owner, before it raises `posted` and
@@ -93,7 +106,7 @@ impl Team {
             seats: (0..extra)
                 .map(|_| Seat {
                     posted: AtomicU64::new(0),
-                    finished: AtomicU64::new(0),
+                    finished: OwnLine(AtomicU64::new(0)),
                     task: UnsafeCell::new(None),
                     sleeping: AtomicBool::new(false),
                 })
