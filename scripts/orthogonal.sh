@@ -4,6 +4,9 @@
 # row of configs/studies/orthogonal_L16.csv (e_pp 0.9; mu_s and mu_r shared by both
 # pairs), JOBS at a time (default 2), then a table of R_c,s beside the paper's.
 # Usage: scripts/orthogonal.sh OUT [JOBS] [extra vibrotwin sim args, e.g. --vibration-s 2]
+# With ORDER_FROM=DIR (an earlier OUT of this script) the runs start longest first by
+# their wall times there (summary.json), so that no long run is left alone at the end;
+# runs without a time there start first. The order changes no result.
 set -euo pipefail
 out=${1:?usage: scripts/orthogonal.sh OUT [JOBS] [extra sim args]}
 jobs=${2:-2}
@@ -21,8 +24,22 @@ one() { # run e_pt mu_s mu_r; extra sim args in $EXTRA (split on spaces)
     || echo "run $run failed (see $OUT/run$run.log)" >&2
 }
 export -f one
-tail -n +2 configs/studies/orthogonal_L16.csv | cut -d, -f1-4 | tr , ' ' \
-  | xargs -P "$jobs" -L 1 bash -c 'one "$@"' _
+rows=$(tail -n +2 configs/studies/orthogonal_L16.csv | cut -d, -f1-4)
+if [ -n "${ORDER_FROM:-}" ]; then
+  rows=$(printf '%s\n' "$rows" | python3 -c '
+import json, os, sys
+prev = sys.argv[1]
+def took(row):
+    p = os.path.join(prev, "run" + row.split(",")[0], "summary.json")
+    try:
+        return json.load(open(p))["wall_s"]
+    except (OSError, ValueError, KeyError):
+        return float("inf")
+rows = [r for r in sys.stdin.read().splitlines() if r]
+print("\n".join(sorted(rows, key=took, reverse=True)))
+' "$ORDER_FROM")
+fi
+printf '%s\n' "$rows" | tr , ' ' | xargs -P "$jobs" -L 1 bash -c 'one "$@"' _
 python3 - "$out" <<'PY'
 import csv, json, os, sys
 out = sys.argv[1]
