@@ -465,15 +465,7 @@ fn chunk<K: Kernel>(
             // listed segments: this step's test gives the beads with a hit
             let (h, list) = (&mut saw[l], &inp.saw[l]);
             h.test(list, list.range_of(first, end), b.pos, b.radius, inp.bodies);
-            for n in 0..h.beads().len() {
-                let k = h.beads()[n];
-                let i = k as usize;
-                hits.clear();
-                h.take(list, k, b.radius[i], hits);
-                for hit in hits.iter() {
-                    one(i, hit, &mut out, &mut m);
-                }
-            }
+            h.each(list, b.radius, |i, hit| one(i, hit, &mut out, &mut m));
             continue;
         }
         let all;

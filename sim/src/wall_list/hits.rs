@@ -1,5 +1,5 @@
 //! This step's test of the listed segments ([`Hits::test`]), branch-free and vectorised,
-//! and what the bead pass reads of it ([`Hits::take`]).
+//! and what the bead pass reads of it ([`Hits::each`]).
 
 use super::SawList;
 use crate::soa::Vec3sRef;
@@ -18,12 +18,9 @@ pub struct Hits {
     c: Vec<f64>,
     /// The first list entry tested.
     first: usize,
-    /// The tested entries that hit (from `first`), `hits` of them, and the next to read.
+    /// The tested entries that hit (from `first`), `hits` of them.
     hit: Vec<u32>,
     hits: usize,
-    next: usize,
-    /// The beads of those entries.
-    beads: Vec<u32>,
 }
 
 impl Hits {
@@ -63,7 +60,6 @@ impl Hits {
         }
         self.first = range.start;
         let disp = bodies[list.body].0;
-        let start = range.start;
         test_widest(
             isa,
             Segs::of(list, range),
@@ -87,51 +83,35 @@ impl Hits {
             count += usize::from(kind != 0.0);
         }
         self.hits = count;
-        self.next = 0;
-        self.beads.clear();
-        let beads = &list.bead[start..start + n];
-        for &q in &self.hit[..count] {
-            let b = beads[q as usize];
-            if self.beads.last() != Some(&b) {
-                self.beads.push(b);
-            }
-        }
     }
 
-    /// The beads with a hit, in increasing index.
-    pub fn beads(&self) -> &[u32] {
-        &self.beads
-    }
-
-    /// Appends to `out` the hits of bead `i` on this list's wall, in increasing feature
-    /// id, as [`Sawtooth::hits`] gives them for radius `r`. Beads must be asked in
-    /// increasing index, each at most once.
+    /// Calls `f(bead, hit)` for each hit of the last test, in list order: by bead, and
+    /// each bead's in increasing feature id, as [`Sawtooth::hits`] gives them for the
+    /// bead's radius in `radius`.
     ///
     /// [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
     #[inline(always)]
-    pub fn take(&mut self, list: &SawList, i: u32, r: f64, out: &mut Vec<WallHit>) {
+    pub fn each(&self, list: &SawList, radius: &[f64], mut f: impl FnMut(usize, &WallHit)) {
         let (hit, beads) = (&self.hit[..self.hits], &list.bead[self.first..]);
-        while self.next < hit.len() && beads[hit[self.next] as usize] < i {
-            self.next += 1;
-        }
-        while self.next < hit.len() && beads[hit[self.next] as usize] == i {
-            let q = hit[self.next] as usize;
-            self.next += 1;
+        for &q in hit {
+            let q = q as usize;
+            let i = beads[q] as usize;
             let s = list.seg[self.first + q];
-            if self.kind[q] == 1.0 {
-                out.push(WallHit {
+            let h = if self.kind[q] == 1.0 {
+                WallHit {
                     feature: 2 * s,
                     normal: Vec3::new(self.a[q], 0.0, self.b[q]),
                     overlap: self.c[q],
-                });
+                }
             } else {
                 let dist = self.c[q].sqrt();
-                out.push(WallHit {
+                WallHit {
                     feature: 2 * s + 1,
                     normal: Vec3::new(self.a[q] / dist, 0.0, self.b[q] / dist),
-                    overlap: r - dist,
-                });
-            }
+                    overlap: radius[i] - dist,
+                }
+            };
+            f(i, &h);
         }
     }
 }
@@ -323,7 +303,7 @@ mod tests {
         );
         assert_eq!(lists.len(), 1);
         assert_eq!(lists[0].wall, 1);
-        let (mut want, mut got) = (Vec::new(), Vec::new());
+        let mut want = Vec::new();
         let mut touched = 0;
         for isa in crate::contact::isa::Isa::available() {
             for trial in 0..6 {
@@ -347,18 +327,20 @@ mod tests {
                 for cut in [0, n / 3] {
                     let mut hits = [Hits::default(), Hits::default()];
                     let chunks = [(0, cut), (cut, n)];
+                    let mut got = vec![Vec::new(); n];
                     for (h, &(lo, hi)) in hits.iter_mut().zip(&chunks) {
                         let rg = lists[0].range_of(lo, hi);
                         h.test_on(isa, &lists[0], rg, moved.view(), &radius, &body);
+                        h.each(&lists[0], &radius, |i, hit| {
+                            assert!((lo..hi).contains(&i), "{isa:?} bead {i} outside its chunk");
+                            got[i].push(*hit);
+                        });
                     }
-                    for i in 0..n {
+                    for (i, got) in got.iter().enumerate() {
                         want.clear();
-                        got.clear();
                         let p = moved.get(i) - body[0].0;
                         st.hits(p, radius[i], &mut want);
-                        let h = &mut hits[usize::from(i >= cut)];
-                        h.take(&lists[0], i as u32, radius[i], &mut got);
-                        assert_eq!(got, want, "{isa:?} bead {i} at {p:?}");
+                        assert_eq!(got, &want, "{isa:?} bead {i} at {p:?}");
                         touched += usize::from(!got.is_empty());
                     }
                 }
@@ -409,14 +391,14 @@ mod tests {
         }
         let mut h = Hits::default();
         h.test(&lists[0], 0..lists[0].len(), moved.view(), &radius, &body);
+        let mut got = vec![Vec::new(); n];
+        h.each(&lists[0], &radius, |i, hit| got[i].push(*hit));
         let mut lost = 0;
-        let (mut want, mut got) = (Vec::new(), Vec::new());
+        let mut want = Vec::new();
         for (i, &r) in radius.iter().enumerate() {
             want.clear();
-            got.clear();
             st.hits(moved.get(i), r, &mut want);
-            h.take(&lists[0], i as u32, r, &mut got);
-            lost += usize::from(got != want);
+            lost += usize::from(got[i] != want);
         }
         assert!(lost > 10, "{lost}");
     }
