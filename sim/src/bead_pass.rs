@@ -492,6 +492,8 @@ fn chunk<K: Kernel>(
                     }
                 }
             }
+            // the floor's own arm, so that its query is inlined in the loop (through
+            // `Shape::hits` it would be a call per bead)
             Shape::Sawtooth(st) => {
                 for &k in beads {
                     let i = k as usize;

@@ -186,23 +186,10 @@ impl WallHistory {
     /// Renumbers particles after they were put in a new order (`map[old] = new`, any
     /// permutation) and sorts the contacts again.
     pub fn renumber(&mut self, map: &[u32]) {
-        let mut kept: Vec<(WallKey, History)> = self
-            .keys
-            .iter()
-            .zip(&self.data)
-            .map(|(k, h)| {
-                let key = WallKey {
-                    particle: map[k.particle as usize],
-                    ..*k
-                };
-                (key, *h)
-            })
-            .collect();
-        kept.sort_unstable_by_key(|(k, _)| *k);
-        self.keys.clear();
-        self.keys.extend(kept.iter().map(|(k, _)| *k));
-        self.data.clear();
-        self.data.extend(kept.iter().map(|(_, h)| *h));
+        for k in &mut self.keys {
+            k.particle = map[k.particle as usize];
+        }
+        self.sort();
     }
 }
 
