@@ -32,10 +32,9 @@ pub struct BeadInputs<'a, K> {
     pub bodies: &'a [(Vec3, Vec3)],
     pub sinks: &'a [Sink],
     pub gravity: Vec3,
-    /// Per wall below 32, the beads that may touch it, in increasing index
-    /// ([`beads_by_wall`] of the sets of [`near_walls`]; none for listed sawtooth walls,
-    /// whose beads are those the list's test finds a hit for). Every bead looks at the
-    /// walls from 32 on.
+    /// Per wall, the beads that may touch it, in increasing index ([`beads_by_wall`] of
+    /// the sets of [`near_walls`]; every bead for walls from 32 on; none for listed
+    /// sawtooth walls, whose beads are those the list's test finds a hit for).
     pub by_wall: &'a [Vec<u32>],
     /// The sawtooth walls' listed segments, made with `near` (none: those walls are
     /// queried bead by bead).
@@ -322,20 +321,23 @@ pub fn near_walls(
     }));
 }
 
-/// Per wall below 32 (and below `walls`), the beads whose set of near walls has it, in
-/// increasing index; none for the walls of `skip` (bit w: wall w).
+/// Per wall, the beads that may touch it, in increasing index: below wall 32 those
+/// whose set of near walls has it, from 32 on (no bit in the sets) every bead; none for
+/// the walls of `skip` (bit w: wall w).
 pub fn beads_by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u32>>) {
-    out.resize_with(walls.min(32), Vec::new);
+    out.resize_with(walls, Vec::new);
     for (w, beads) in out.iter_mut().enumerate() {
         beads.clear();
-        if skip & (1 << w) == 0 {
-            beads.extend(
-                (0u32..)
-                    .zip(near)
-                    .filter(|&(_, &m)| m & (1 << w) != 0)
-                    .map(|(i, _)| i),
-            );
+        let bit = if w < 32 { 1u32 << w } else { 0 };
+        if skip & bit != 0 {
+            continue;
         }
+        beads.extend(
+            (0u32..)
+                .zip(near)
+                .filter(|&(_, &m)| bit == 0 || m & bit != 0)
+                .map(|(i, _)| i),
+        );
     }
 }
 
@@ -468,21 +470,9 @@ fn chunk<K: Kernel>(
             h.each(list, b.radius, |i, hit| one(i, hit, &mut out, &mut m));
             continue;
         }
-        let all;
-        let beads = match inp.by_wall.get(wi) {
-            Some(near) => {
-                let (lo, hi) = (
-                    near.partition_point(|&k| (k as usize) < first),
-                    near.partition_point(|&k| (k as usize) < end),
-                );
-                &near[lo..hi]
-            }
-            // walls from 32 on have no near sets: every bead looks at them
-            None => {
-                all = (first as u32..end as u32).collect::<Vec<_>>();
-                &all[..]
-            }
-        };
+        let near = inp.by_wall.get(wi).map_or(&[][..], Vec::as_slice);
+        let beads = &near[near.partition_point(|&k| (k as usize) < first)
+            ..near.partition_point(|&k| (k as usize) < end)];
         match &wall.shape {
             Shape::Plane(pl) => {
                 for &k in beads {
@@ -492,8 +482,8 @@ fn chunk<K: Kernel>(
                     }
                 }
             }
-            // the floor's own arm, so that its query is inlined in the loop (through
-            // `Shape::hits` it would be a call per bead)
+            // the floor's own arm: its query is called directly in the loop, the match of
+            // `Shape::hits` left out of it
             Shape::Sawtooth(st) => {
                 for &k in beads {
                     let i = k as usize;
@@ -550,9 +540,10 @@ mod tests {
         assert_eq!(by, vec![vec![0, 3], vec![3], vec![0, 2]]);
         beads_by_wall(&near, 3, 0b001, &mut by);
         assert_eq!(by, vec![vec![], vec![3], vec![0, 2]]);
-        // walls from 32 on have no lists
+        // walls from 32 on have no bit in the sets: every bead looks at them
         beads_by_wall(&near, 40, 0, &mut by);
-        assert_eq!(by.len(), 32);
+        assert_eq!(by.len(), 40);
         assert!(by[5].is_empty());
+        assert_eq!(by[35], vec![0, 1, 2, 3]);
     }
 }

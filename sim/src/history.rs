@@ -200,10 +200,6 @@ pub struct WallCursor<'a> {
 }
 
 impl<'a> WallCursor<'a> {
-    pub fn new(hist: &'a WallHistory) -> Self {
-        WallCursor { hist, k: 0 }
-    }
-
     /// A cursor for the keys of wall `wall` and particles `first` and above.
     pub fn for_wall(hist: &'a WallHistory, wall: u32, first: u32) -> Self {
         let k = hist
