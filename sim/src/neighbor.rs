@@ -80,43 +80,98 @@ impl NeighborList {
             return;
         }
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for p in pos.iter() {
-            lo = lo.inf(&p);
-            hi = hi.sup(&p);
-        }
-        let ext = hi - lo;
-        let mut cell = 2.0 * rmax + self.skin;
-        while (ext.x / cell + 1.0) * (ext.y / cell + 1.0) * (ext.z / cell + 1.0) > MAX_CELLS {
-            cell *= 2.0;
-        }
-        let dims = [
-            (ext.x / cell) as usize + 1,
-            (ext.y / cell) as usize + 1,
-            (ext.z / cell) as usize + 1,
-        ];
-        let coord = |p: &Vec3| {
-            [
-                (((p.x - lo.x) / cell) as usize).min(dims[0] - 1),
-                (((p.y - lo.y) / cell) as usize).min(dims[1] - 1),
-                (((p.z - lo.z) / cell) as usize).min(dims[2] - 1),
-            ]
-        };
-        let ncell = dims[0] * dims[1] * dims[2];
+        let grid = Grid::new(pos, 2.0 * rmax + self.skin);
         // counting sort of particles by cell: deterministic, no hashing
         self.cell_of.clear();
         self.cell_start.clear();
-        self.cell_start.resize(ncell + 1, 0);
+        self.cell_start.resize(grid.cells() + 1, 0);
+        let mut in_order = true;
+        let mut last = 0;
         for p in pos.iter() {
-            let c = coord(&p);
-            let id = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+            let id = grid.key(grid.coord(&p));
+            in_order &= id >= last;
+            last = id;
             self.cell_of.push(id as u32);
             self.cell_start[id + 1] += 1;
         }
-        for k in 0..ncell {
+        for k in 0..grid.cells() {
             self.cell_start[k + 1] += self.cell_start[k];
         }
+        if in_order {
+            // beads numbered in cell order (as `crate::reorder` leaves them): every j > i
+            // lies in i's cell or a later one
+            self.forward(&grid, pos, radius);
+        } else {
+            self.all_cells(&grid, pos, radius);
+        }
+    }
+
+    /// The pairs of beads numbered in cell order: per bead, the beads after it in its
+    /// cell and in the 13 neighbour cells that come later in the order. Those are five
+    /// runs of consecutive numbers, in increasing order, so each bead's row comes out
+    /// sorted, and each run is tested without a branch (a bead kept or not moves only
+    /// the end of the row), where testing every neighbour cell's beads against `j > i`
+    /// mispredicted about half of the tests.
+    fn forward(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
+        let n = radius.len().min(pos.len());
+        let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
+        let [d0, d1, d2] = grid.dims;
+        let start = &self.cell_start;
+        // beads of the cells (x, y, z - 1..=z + 1) clipped to the grid, from bead `from`
+        let column = |x: usize, y: usize, z: usize| {
+            let (z0, z1) = (z.saturating_sub(1), (z + 1).min(d2 - 1));
+            (
+                start[grid.key([x, y, z0])] as usize,
+                start[grid.key([x, y, z1]) + 1] as usize,
+            )
+        };
+        for i in 0..n {
+            let [x, y, z] = grid.coord(&Vec3::new(px[i], py[i], pz[i]));
+            let mut runs = [(0, 0); 5];
+            // its own cell after i and the next in z
+            runs[0] = (
+                i + 1,
+                start[grid.key([x, y, (z + 1).min(d2 - 1)]) + 1] as usize,
+            );
+            if y + 1 < d1 {
+                runs[1] = column(x, y + 1, z);
+            }
+            if x + 1 < d0 {
+                for (k, yy) in (y.saturating_sub(1)..=(y + 1).min(d1 - 1)).enumerate() {
+                    runs[2 + k] = column(x + 1, yy, z);
+                }
+            }
+            let (xi, yi, zi) = (px[i], py[i], pz[i]);
+            let ri = radius[i] + self.skin;
+            for (a, b) in runs {
+                if a >= b {
+                    continue;
+                }
+                let mut m = self.pairs.len();
+                self.pairs.resize(m + (b - a), [0; 2]);
+                for (j, (((&x, &y), &z), &r)) in (a..).zip(
+                    px[a..b]
+                        .iter()
+                        .zip(&py[a..b])
+                        .zip(&pz[a..b])
+                        .zip(&radius[a..b]),
+                ) {
+                    let (dx, dy, dz) = (x - xi, y - yi, z - zi);
+                    // Vec3::norm_squared's sum, in its order
+                    let d2 = (dx * dx + dy * dy) + dz * dz;
+                    let cut = ri + r;
+                    self.pairs[m] = [i as u32, j as u32];
+                    m += usize::from(d2 < cut * cut);
+                }
+                self.pairs.truncate(m);
+            }
+        }
+    }
+
+    /// The pairs when beads are not in cell order: per bead, every bead after it in the
+    /// 27 cells around it, each row sorted.
+    fn all_cells(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
+        let n = pos.len();
         self.sorted.clear();
         self.sorted.resize(n, 0);
         let mut fill = self.cell_start.clone();
@@ -124,14 +179,15 @@ impl NeighborList {
             self.sorted[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
+        let dims = grid.dims;
         for i in 0..n {
             let pi = pos.get(i);
-            let c = coord(&pi);
+            let c = grid.coord(&pi);
             let ri = radius[i] + self.skin;
             self.row.clear();
-            for dz in -1i64..=1 {
-                let z = c[2] as i64 + dz;
-                if z < 0 || z >= dims[2] as i64 {
+            for dx in -1i64..=1 {
+                let x = c[0] as i64 + dx;
+                if x < 0 || x >= dims[0] as i64 {
                     continue;
                 }
                 for dy in -1i64..=1 {
@@ -139,12 +195,12 @@ impl NeighborList {
                     if y < 0 || y >= dims[1] as i64 {
                         continue;
                     }
-                    for dx in -1i64..=1 {
-                        let x = c[0] as i64 + dx;
-                        if x < 0 || x >= dims[0] as i64 {
+                    for dz in -1i64..=1 {
+                        let z = c[2] as i64 + dz;
+                        if z < 0 || z >= dims[2] as i64 {
                             continue;
                         }
-                        let id = ((z as usize * dims[1]) + y as usize) * dims[0] + x as usize;
+                        let id = grid.key([x as usize, y as usize, z as usize]);
                         let (a, b) = (self.cell_start[id], self.cell_start[id + 1]);
                         for &j in &self.sorted[a as usize..b as usize] {
                             if j as usize <= i {
@@ -163,6 +219,56 @@ impl NeighborList {
                 self.pairs.push([i as u32, j]);
             }
         }
+    }
+}
+
+/// The build's cell grid: cells of side `cell` from the lowest corner of the beads,
+/// numbered x slowest, then y, then z, as [`crate::reorder::spatial_order`] numbers
+/// them (so that beads it renumbered are in this grid's order).
+struct Grid {
+    lo: Vec3,
+    cell: f64,
+    dims: [usize; 3],
+}
+
+impl Grid {
+    fn new(pos: &Vec3s, cell: f64) -> Self {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for p in pos.iter() {
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+        let ext = hi - lo;
+        let mut cell = cell;
+        while (ext.x / cell + 1.0) * (ext.y / cell + 1.0) * (ext.z / cell + 1.0) > MAX_CELLS {
+            cell *= 2.0;
+        }
+        let dims = [
+            (ext.x / cell) as usize + 1,
+            (ext.y / cell) as usize + 1,
+            (ext.z / cell) as usize + 1,
+        ];
+        Grid { lo, cell, dims }
+    }
+
+    fn cells(&self) -> usize {
+        self.dims[0] * self.dims[1] * self.dims[2]
+    }
+
+    #[inline(always)]
+    fn coord(&self, p: &Vec3) -> [usize; 3] {
+        let c = |v: f64, lo: f64, d: usize| (((v - lo) / self.cell) as usize).min(d - 1);
+        [
+            c(p.x, self.lo.x, self.dims[0]),
+            c(p.y, self.lo.y, self.dims[1]),
+            c(p.z, self.lo.z, self.dims[2]),
+        ]
+    }
+
+    #[inline(always)]
+    fn key(&self, [x, y, z]: [usize; 3]) -> usize {
+        (x * self.dims[1] + y) * self.dims[2] + z
     }
 }
 
@@ -195,5 +301,59 @@ mod tests {
         let mut moved = pos.clone();
         moved[7].x += 0.051e-3;
         assert!(nl.needs_rebuild(&Vec3s::from(&moved[..])));
+    }
+
+    /// All pairs closer than r_i + r_j + skin, by brute force, in (i, j) order.
+    fn brute(pos: &Vec3s, radius: &[f64], skin: f64) -> Vec<[u32; 2]> {
+        let mut out = Vec::new();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let cut = radius[i] + skin + radius[j];
+                if (pos.get(j) - pos.get(i)).norm_squared() < cut * cut {
+                    out.push([i as u32, j as u32]);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn beads_in_cell_order_give_the_same_pairs_through_the_later_cells_only() {
+        // a dense jittered box, some beads on the grid's faces and corners, radii varied;
+        // renumbered as the simulation does before each build
+        let mut next = crate::testing::uniform(99);
+        let skin = 0.1e-3;
+        let mut pos = Vec3s::new();
+        let mut radius = Vec::new();
+        for _ in 0..1500 {
+            pos.push(Vec3::new(4e-3 * next(), 2.5e-3 * next(), 3e-3 * next()));
+            radius.push(0.25e-3 * (0.8 + 0.4 * next()));
+        }
+        pos.push(Vec3::new(0.0, 0.0, 0.0));
+        pos.push(Vec3::new(4e-3, 2.5e-3, 3e-3));
+        radius.extend([0.3e-3, 0.3e-3]);
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let (mut order, mut scratch) = (Vec::new(), Vec::new());
+        assert!(crate::reorder::spatial_order(
+            &pos,
+            2.0 * rmax + skin,
+            &mut order,
+            &mut scratch
+        ));
+        let pos = pos.permuted(&order);
+        let radius: Vec<f64> = order.iter().map(|&o| radius[o as usize]).collect();
+        let mut nl = NeighborList::new(skin);
+        nl.build(&pos, &radius);
+        let expect = brute(&pos, &radius, skin);
+        assert!(expect.len() > 5000, "{}", expect.len());
+        assert_eq!(nl.pairs, expect);
+        // the same beads out of cell order take the other path, to the same pairs
+        let swap: Vec<u32> = (0..pos.len() as u32).rev().collect();
+        let (rpos, rrad) = (
+            pos.permuted(&swap),
+            swap.iter().map(|&o| radius[o as usize]).collect::<Vec<_>>(),
+        );
+        nl.build(&rpos, &rrad);
+        assert_eq!(nl.pairs, brute(&rpos, &rrad, skin));
     }
 }
