@@ -342,8 +342,10 @@ pub fn beads_by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u3
 }
 
 /// Runs the kernel over the block, keeps the history and adds each output to its bead
-/// (in block order, which is the beads' and then the walls' order).
-#[inline(always)]
+/// (in block order, which is the beads' and then the walls' order). Out of line: it
+/// comes once a block, and inlined it made each contact's code too big to be inlined
+/// into the walls' loops, so that every contact was a call.
+#[inline(never)]
 fn flush<K: Kernel>(
     kernel: &K,
     ctx: &PartContext<'_>,
@@ -383,6 +385,49 @@ impl Out<'_> {
         self.block.push(self.keys.len() as u32, g, p, &hist);
         self.keys.push(key);
         self.data.push(hist);
+    }
+}
+
+/// The wall whose contacts are being taken, and the chunk's first bead.
+struct WallEnv {
+    wi: u32,
+    bvel: Vec3,
+    material: crate::material::MaterialId,
+    first: usize,
+}
+
+/// Bead i's contact `h` with the wall of `env`: its history from `cursor`, its geometry
+/// into the block (the block run when full). Inlined into each wall loop.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wall_contact<K: Kernel>(
+    inp: &BeadInputs<'_, K>,
+    b: &Fixed<'_>,
+    env: &WallEnv,
+    cursor: &mut WallCursor<'_>,
+    i: usize,
+    h: &WallHit,
+    out: &mut Out<'_>,
+    m: &mut Moving<'_>,
+) {
+    let first = env.first;
+    let r = b.radius[i];
+    let (v, w) = (m.vel.get(i - first), m.omega.get(i - first));
+    let vrel = v - env.bvel + (w * r).cross(&h.normal);
+    let key = WallKey {
+        particle: i as u32,
+        wall: env.wi,
+        feature: h.feature,
+    };
+    let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
+    let pair = inp.materials.pair_index(b.material[i], env.material);
+    let g = Geometry::new(
+        i as u32, env.wi, true, pair, h.normal, h.overlap, r, b.mass[i], r, 0.0, vrel,
+    );
+    out.push(key, &g, &inp.ctx.pairs[pair as usize], hist);
+    out.worst.see(h.overlap, r, b.id[i]);
+    if out.block.is_full() {
+        flush(inp.kernel, &inp.ctx, out.block, out.data, first, m);
     }
 }
 
@@ -442,26 +487,14 @@ fn chunk<K: Kernel>(
     for (wi, wall) in inp.walls.iter().enumerate() {
         let (disp, bvel) = inp.bodies[wall.body];
         let mut cursor = WallCursor::for_wall(old_walls, wi as u32, first as u32);
-        let pair = |i: usize| inp.materials.pair_index(b.material[i], wall.material);
+        let env = WallEnv {
+            wi: wi as u32,
+            bvel,
+            material: wall.material,
+            first,
+        };
         let mut one = |i: usize, h: &WallHit, out: &mut Out<'_>, m: &mut Moving<'_>| {
-            let r = b.radius[i];
-            let (v, w) = (m.vel.get(i - first), m.omega.get(i - first));
-            let vrel = v - bvel + (w * r).cross(&h.normal);
-            let key = WallKey {
-                particle: i as u32,
-                wall: wi as u32,
-                feature: h.feature,
-            };
-            let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
-            let pair = pair(i);
-            let g = Geometry::new(
-                i as u32, wi as u32, true, pair, h.normal, h.overlap, r, b.mass[i], r, 0.0, vrel,
-            );
-            out.push(key, &g, &inp.ctx.pairs[pair as usize], hist);
-            out.worst.see(h.overlap, r, b.id[i]);
-            if out.block.is_full() {
-                flush(inp.kernel, &inp.ctx, out.block, out.data, first, m);
-            }
+            wall_contact(inp, b, &env, &mut cursor, i, h, out, m);
         };
         if let Some(l) = inp.saw.iter().position(|l| l.wall == wi) {
             // listed segments: this step's test gives the beads with a hit
