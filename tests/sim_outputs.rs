@@ -104,6 +104,8 @@ fn tiny_run_writes_vtk_snapshots_and_collections() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("read"))
             .expect("summary parses");
     assert_eq!(summary["n_total"], 30);
+    // one thread: never crowded
+    assert_eq!(summary["crowded_steps"], 0);
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).expect("read csv");
     assert!(csv.starts_with("t_s,discharged,in_trough,"), "{csv:.80}");
 

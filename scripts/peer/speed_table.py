@@ -45,7 +45,7 @@ def vt_steps(path):
         die(f"{path} is not JSON: {e}")
     if "steps" not in s:
         die(f"no 'steps' in {path}")
-    return int(s["steps"]), s.get("wall_s")
+    return int(s["steps"]), s.get("wall_s"), int(s.get("crowded_steps") or 0)
 
 
 def main():
@@ -64,9 +64,14 @@ def main():
     lg_steps, lg_loop = liggghts_steps(a.liggghts[1:])
     lg_us = lg_wall * 1e6 / lg_steps
     rows = [("LIGGGHTS 3.8.0 (1 process)", lg_wall, lg_steps, lg_us, f"{lg_loop:.1f}", "")]
+    crowded = []
     for label, wall, summ in a.vibrotwin:
         wall = float(wall)
-        steps, inner = vt_steps(summ)
+        steps, inner, n_crowded = vt_steps(summ)
+        if n_crowded:
+            crowded.append(f"{label}: {n_crowded} of {steps} steps on one thread "
+                           "(the engine found its workers often not running; summary.json "
+                           "crowded_steps).")
         us = wall * 1e6 / steps
         inner_s = f"{inner:.1f}" if isinstance(inner, (int, float)) else "n/a"
         rows.append((label, wall, steps, us, inner_s, f"{lg_us / us:.2f}"))
@@ -80,7 +85,7 @@ def main():
         f.write("|---|---:|---:|---:|---:|---:|\n")
         for label, wall, steps, us, inner, ratio in rows:
             f.write(f"| {label} | {wall:.2f} | {steps} | {us:.2f} | {inner} | {ratio or '-'} |\n")
-        for n in a.note:
+        for n in a.note + crowded:
             f.write(f"\n{n}\n")
     sys.stdout.write(open(a.out).read())
 

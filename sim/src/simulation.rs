@@ -85,6 +85,8 @@ pub struct Simulation {
     parallel_min: usize,
     /// Step before which the bed stays on one thread: the machine was found crowded.
     serial_until: u64,
+    /// Steps taken on one thread for that reason (see [`Simulation::crowded_steps`]).
+    crowded_steps: u64,
     inserters: Vec<Inserter>,
     body_forces: Vec<Box<dyn BodyForce>>,
     observers: Vec<Box<dyn Observer>>,
@@ -146,6 +148,7 @@ impl Simulation {
             sink_hint: None,
             parallel_min: PARALLEL_MIN_PARTICLES,
             serial_until: 0,
+            crowded_steps: 0,
             inserters,
             body_forces: Vec::new(),
             observers: Vec::new(),
@@ -259,6 +262,13 @@ impl Simulation {
 
     pub fn threads(&self) -> usize {
         self.team.threads()
+    }
+
+    /// Steps this simulation has taken on one thread although it has several, because
+    /// the workers were often found not running (more runnable threads than cores, or
+    /// cores taken away by the host): what explains a many-thread run as slow as one.
+    pub fn crowded_steps(&self) -> u64 {
+        self.crowded_steps
     }
 
     pub fn inserters(&self) -> &[Inserter] {
@@ -375,6 +385,9 @@ impl Simulation {
                 self.team.cool();
                 chunks = 1;
             }
+        }
+        if self.team.threads() > 1 && self.world.step < self.serial_until {
+            self.crowded_steps += 1;
         }
         self.split
             .plan(n, chunks, rebalance.then_some(self.busy.as_slice()));
@@ -611,3 +624,7 @@ impl Simulation {
         }
     }
 }
+
+#[cfg(test)]
+#[path = "simulation_tests.rs"]
+mod tests;

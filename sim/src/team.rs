@@ -178,6 +178,12 @@ impl Team {
         self.shared.late.swap(0, Ordering::Relaxed)
     }
 
+    /// Sets how late a worker's part may start before it counts as late.
+    #[cfg(test)]
+    pub(crate) fn set_late_after(&mut self, d: std::time::Duration) {
+        self.late_after = d;
+    }
+
     /// Keeps the workers spinning until the guard is dropped.
     pub fn stretch(&self) -> Stretch<'_> {
         self.shared.hot.store(true, Ordering::SeqCst);

@@ -40,6 +40,10 @@ pub struct Summary {
     pub real_time_factor: f64,
     pub us_per_step: f64,
     pub threads: usize,
+    /// Steps taken on one thread although `threads` > 1, because the engine found its
+    /// workers often not running (more runnable threads than cores): nonzero explains a
+    /// many-thread run as slow as one.
+    pub crowded_steps: u64,
     /// Engine time per pipeline stage, µs per step, over the steps of this process
     /// (a resumed run counts from the resume).
     pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
@@ -140,6 +144,7 @@ pub fn summarise(
         real_time_factor: w.time / wall_s.max(1e-9),
         us_per_step: wall_s * 1e6 / (steps.max(1) as f64),
         threads: sc.sim.threads(),
+        crowded_steps: sc.sim.crowded_steps(),
         stage_us_per_step: {
             let t = sc.sim.timers();
             let n = t.steps().max(1) as f64;
