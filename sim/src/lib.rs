@@ -14,6 +14,7 @@ pub mod contact;
 pub mod effects;
 pub mod error;
 pub mod gather;
+mod grid;
 pub mod history;
 pub mod hooks;
 pub mod insertion;

@@ -5,6 +5,7 @@
 //! Pairs are kept sorted by (i, j), i < j: the order contact forces are summed in then
 //! depends only on the particle order, never on when the list was rebuilt or on threads.
 
+use crate::grid::Grid;
 use crate::soa::Vec3s;
 use crate::Vec3;
 
@@ -25,9 +26,6 @@ pub struct NeighborList {
     #[serde(skip)]
     row: Vec<u32>,
 }
-
-/// Cells beyond this count make the grid coarser (particles flung far apart).
-const MAX_CELLS: f64 = 8e6;
 
 impl NeighborList {
     pub fn new(skin: f64) -> Self {
@@ -219,56 +217,6 @@ impl NeighborList {
                 self.pairs.push([i as u32, j]);
             }
         }
-    }
-}
-
-/// The build's cell grid: cells of side `cell` from the lowest corner of the beads,
-/// numbered x slowest, then y, then z, as [`crate::reorder::spatial_order`] numbers
-/// them (so that beads it renumbered are in this grid's order).
-struct Grid {
-    lo: Vec3,
-    cell: f64,
-    dims: [usize; 3],
-}
-
-impl Grid {
-    fn new(pos: &Vec3s, cell: f64) -> Self {
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for p in pos.iter() {
-            lo = lo.inf(&p);
-            hi = hi.sup(&p);
-        }
-        let ext = hi - lo;
-        let mut cell = cell;
-        while (ext.x / cell + 1.0) * (ext.y / cell + 1.0) * (ext.z / cell + 1.0) > MAX_CELLS {
-            cell *= 2.0;
-        }
-        let dims = [
-            (ext.x / cell) as usize + 1,
-            (ext.y / cell) as usize + 1,
-            (ext.z / cell) as usize + 1,
-        ];
-        Grid { lo, cell, dims }
-    }
-
-    fn cells(&self) -> usize {
-        self.dims[0] * self.dims[1] * self.dims[2]
-    }
-
-    #[inline(always)]
-    fn coord(&self, p: &Vec3) -> [usize; 3] {
-        let c = |v: f64, lo: f64, d: usize| (((v - lo) / self.cell) as usize).min(d - 1);
-        [
-            c(p.x, self.lo.x, self.dims[0]),
-            c(p.y, self.lo.y, self.dims[1]),
-            c(p.z, self.lo.z, self.dims[2]),
-        ]
-    }
-
-    #[inline(always)]
-    fn key(&self, [x, y, z]: [usize; 3]) -> usize {
-        (x * self.dims[1] + y) * self.dims[2] + z
     }
 }
 

@@ -10,6 +10,7 @@
 //! forces are summed in, so results differ from an unsorted run in the last bits; that is
 //! why it can be switched off ([`crate::SimulationBuilder::spatial_sort`]).
 
+use crate::grid::Grid;
 use crate::soa::Vec3s;
 use crate::Vec3;
 
@@ -22,33 +23,9 @@ pub fn spatial_order(pos: &Vec3s, cell: f64, order: &mut Vec<u32>, scratch: &mut
         order.extend(0..n as u32);
         return false;
     }
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for p in pos.iter() {
-        lo = lo.inf(&p);
-        hi = hi.sup(&p);
-    }
-    // Bounded so that beads flung far apart cannot ask for a huge table.
-    let ext = hi - lo;
-    let mut cell = cell;
-    while (ext.x / cell + 1.0) * (ext.y / cell + 1.0) * (ext.z / cell + 1.0) > 8e6 {
-        cell *= 2.0;
-    }
-    let dims = [
-        (ext.x / cell) as usize + 1,
-        (ext.y / cell) as usize + 1,
-        (ext.z / cell) as usize + 1,
-    ];
-    let key = |p: &Vec3| -> usize {
-        let c = |v: f64, lo: f64, d: usize| (((v - lo) / cell) as usize).min(d - 1);
-        let (x, y, z) = (
-            c(p.x, lo.x, dims[0]),
-            c(p.y, lo.y, dims[1]),
-            c(p.z, lo.z, dims[2]),
-        );
-        (x * dims[1] + y) * dims[2] + z
-    };
-    let ncell = dims[0] * dims[1] * dims[2];
+    let grid = Grid::new(pos, cell);
+    let key = |p: &Vec3| grid.key(grid.coord(p));
+    let ncell = grid.cells();
     scratch.clear();
     scratch.resize(ncell + 1, 0);
     for p in pos.iter() {
