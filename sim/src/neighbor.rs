@@ -115,7 +115,7 @@ impl NeighborList {
         let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
         let [d0, d1, d2] = grid.dims;
         let start = &self.cell_start;
-        // beads of the cells (x, y, z - 1..=z + 1) clipped to the grid, from bead `from`
+        // the beads of cells (x, y, z - 1..=z + 1), clipped to the grid: one run
         let column = |x: usize, y: usize, z: usize| {
             let (z0, z1) = (z.saturating_sub(1), (z + 1).min(d2 - 1));
             (
