@@ -493,14 +493,13 @@ fn chunk<K: Kernel>(
             material: wall.material,
             first,
         };
-        let mut one = |i: usize, h: &WallHit, out: &mut Out<'_>, m: &mut Moving<'_>| {
-            wall_contact(inp, b, &env, &mut cursor, i, h, out, m);
-        };
         if let Some(l) = inp.saw.iter().position(|l| l.wall == wi) {
             // listed segments: this step's test gives the beads with a hit
             let (h, list) = (&mut saw[l], &inp.saw[l]);
             h.test(list, list.range_of(first, end), b.pos, b.radius, inp.bodies);
-            h.each(list, b.radius, |i, hit| one(i, hit, &mut out, &mut m));
+            for (i, hit) in h.iter(list, b.radius) {
+                wall_contact(inp, b, &env, &mut cursor, i, &hit, &mut out, &mut m);
+            }
             continue;
         }
         let near = inp.by_wall.get(wi).map_or(&[][..], Vec::as_slice);
@@ -511,7 +510,7 @@ fn chunk<K: Kernel>(
                 for &k in beads {
                     let i = k as usize;
                     if let Some(h) = pl.hit(bpos.get(i) - disp, b.radius[i]) {
-                        one(i, &h, &mut out, &mut m);
+                        wall_contact(inp, b, &env, &mut cursor, i, &h, &mut out, &mut m);
                     }
                 }
             }
@@ -523,7 +522,7 @@ fn chunk<K: Kernel>(
                     hits.clear();
                     st.hits(bpos.get(i) - disp, b.radius[i], hits);
                     for hit in hits.iter() {
-                        one(i, hit, &mut out, &mut m);
+                        wall_contact(inp, b, &env, &mut cursor, i, hit, &mut out, &mut m);
                     }
                 }
             }
@@ -533,7 +532,7 @@ fn chunk<K: Kernel>(
                     hits.clear();
                     shape.hits(bpos.get(i) - disp, b.radius[i], hits);
                     for hit in hits.iter() {
-                        one(i, hit, &mut out, &mut m);
+                        wall_contact(inp, b, &env, &mut cursor, i, hit, &mut out, &mut m);
                     }
                 }
             }

@@ -1,5 +1,5 @@
 //! This step's test of the listed segments ([`Hits::test`]), branch-free and vectorised,
-//! and what the bead pass reads of it ([`Hits::each`]).
+//! and what the bead pass reads of it ([`Hits::iter`]).
 
 use super::SawList;
 use crate::soa::Vec3sRef;
@@ -85,15 +85,21 @@ impl Hits {
         self.hits = count;
     }
 
-    /// Calls `f(bead, hit)` for each hit of the last test, in list order: by bead, and
-    /// each bead's in increasing feature id, as [`Sawtooth::hits`] gives them for the
-    /// bead's radius in `radius`.
+    /// The hits of the last test as (bead, hit), in list order: by bead, and each
+    /// bead's in increasing feature id, as [`Sawtooth::hits`] gives them for the bead's
+    /// radius in `radius`. An iterator rather than a callback, so that the caller's
+    /// loop body (a wall contact's whole work) is its own code, not a closure too big
+    /// to be inlined here.
     ///
     /// [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
     #[inline(always)]
-    pub fn each(&self, list: &SawList, radius: &[f64], mut f: impl FnMut(usize, &WallHit)) {
+    pub fn iter<'a>(
+        &'a self,
+        list: &'a SawList,
+        radius: &'a [f64],
+    ) -> impl Iterator<Item = (usize, WallHit)> + 'a {
         let (hit, beads) = (&self.hit[..self.hits], &list.bead[self.first..]);
-        for &q in hit {
+        hit.iter().map(move |&q| {
             let q = q as usize;
             let i = beads[q] as usize;
             let s = list.seg[self.first + q];
@@ -111,8 +117,8 @@ impl Hits {
                     overlap: radius[i] - dist,
                 }
             };
-            f(i, &h);
-        }
+            (i, h)
+        })
     }
 }
 
@@ -331,10 +337,10 @@ mod tests {
                     for (h, &(lo, hi)) in hits.iter_mut().zip(&chunks) {
                         let rg = lists[0].range_of(lo, hi);
                         h.test_on(isa, &lists[0], rg, moved.view(), &radius, &body);
-                        h.each(&lists[0], &radius, |i, hit| {
+                        for (i, hit) in h.iter(&lists[0], &radius) {
                             assert!((lo..hi).contains(&i), "{isa:?} bead {i} outside its chunk");
-                            got[i].push(*hit);
-                        });
+                            got[i].push(hit);
+                        }
                     }
                     for (i, got) in got.iter().enumerate() {
                         want.clear();
@@ -392,7 +398,9 @@ mod tests {
         let mut h = Hits::default();
         h.test(&lists[0], 0..lists[0].len(), moved.view(), &radius, &body);
         let mut got = vec![Vec::new(); n];
-        h.each(&lists[0], &radius, |i, hit| got[i].push(*hit));
+        for (i, hit) in h.iter(&lists[0], &radius) {
+            got[i].push(hit);
+        }
         let mut lost = 0;
         let mut want = Vec::new();
         for (i, &r) in radius.iter().enumerate() {

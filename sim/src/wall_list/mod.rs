@@ -8,7 +8,7 @@
 //! each step one loop runs the query's own tests on every listed segment, branch-free:
 //! the same tests in the same order (the segments a query would not test are masked
 //! out exactly as it decides them), so the same hits with the same bits. The bead pass
-//! then reads the hits in list order instead of querying ([`Hits::each`]).
+//! then reads the hits in list order instead of querying ([`Hits::iter`]).
 //!
 //! [`Sawtooth::hits`]: crate::wall::Sawtooth::hits
 
