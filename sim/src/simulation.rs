@@ -264,7 +264,8 @@ impl Simulation {
         self.team.threads()
     }
 
-    /// Steps this simulation has taken on one thread although it has several, because
+    /// Steps this simulation has taken since it was built or restored (a checkpoint does
+    /// not keep the count) on one thread although it has several, because
     /// the workers were often found not running (more runnable threads than cores, or
     /// cores taken away by the host): what explains a many-thread run as slow as one.
     pub fn crowded_steps(&self) -> u64 {

@@ -40,9 +40,10 @@ pub struct Summary {
     pub real_time_factor: f64,
     pub us_per_step: f64,
     pub threads: usize,
-    /// Steps taken on one thread although `threads` > 1, because the engine found its
-    /// workers often not running (more runnable threads than cores): nonzero explains a
-    /// many-thread run as slow as one.
+    /// Steps of this process (a resumed run counts from the resume) taken on one thread
+    /// although `threads` > 1, because the engine found its workers often not running
+    /// (more runnable threads than cores): nonzero explains a many-thread run as slow as
+    /// one.
     pub crowded_steps: u64,
     /// Engine time per pipeline stage, µs per step, over the steps of this process
     /// (a resumed run counts from the resume).
