@@ -350,13 +350,17 @@ fn flush<K: Kernel>(
     kernel: &K,
     ctx: &PartContext<'_>,
     b: &mut Block,
-    sc_data: &mut [History],
+    sc_data: &mut Vec<History>,
     first: usize,
     m: &mut Moving<'_>,
 ) {
     kernel.run(ctx, b);
-    for q in 0..b.len.min(BLOCK) {
-        b.history_into(q, &mut sc_data[b.slot[q] as usize]);
+    // the block's contacts are the next of `sc_data`, in order: their slots are made
+    // here, all at once, rather than each pushed with its old history as it comes
+    let base = sc_data.len();
+    sc_data.resize(base + b.len.min(BLOCK), [0.0; MAX_HISTORY]);
+    for (q, h) in sc_data[base..].iter_mut().enumerate() {
+        b.history_into(q, h);
         let li = b.i[q] as usize - first;
         m.force
             .add(li, Vec3::new(b.force[0][q], b.force[1][q], b.force[2][q]));
@@ -369,8 +373,9 @@ fn flush<K: Kernel>(
     b.len = 0;
 }
 
-/// Where a chunk's wall contacts go: their keys and history (in contact order, the
-/// history kept by the kernel's flush), the kernel's block, and the largest overlap.
+/// Where a chunk's wall contacts go: their keys and history (in contact order; the
+/// history's slots made and filled by the kernel's flush, a block at a time), the
+/// kernel's block, and the largest overlap.
 struct Out<'a> {
     keys: &'a mut Vec<WallKey>,
     data: &'a mut Vec<History>,
@@ -379,12 +384,17 @@ struct Out<'a> {
 }
 
 impl Out<'_> {
-    /// Adds a contact to the block, its history slot the next of `data`.
+    /// Adds a contact (with its last history) to the block, its slot the next of `keys`.
     #[inline(always)]
-    fn push(&mut self, key: WallKey, g: &Geometry, p: &crate::material::PairParams, hist: History) {
-        self.block.push(self.keys.len() as u32, g, p, &hist);
+    fn push(
+        &mut self,
+        key: WallKey,
+        g: &Geometry,
+        p: &crate::material::PairParams,
+        hist: &History,
+    ) {
+        self.block.push(self.keys.len() as u32, g, p, hist);
         self.keys.push(key);
-        self.data.push(hist);
     }
 }
 
@@ -419,7 +429,8 @@ fn wall_contact<K: Kernel>(
         wall: env.wi,
         feature: h.feature,
     };
-    let hist = cursor.find(key).copied().unwrap_or([0.0; MAX_HISTORY]);
+    const NONE: History = [0.0; MAX_HISTORY];
+    let hist = cursor.find(key).unwrap_or(&NONE);
     let pair = inp.materials.pair_index(b.material[i], env.material);
     let g = Geometry::new(
         i as u32, env.wi, true, pair, h.normal, h.overlap, r, b.mass[i], r, 0.0, vrel,
