@@ -151,9 +151,11 @@ impl SimulationBuilder {
     }
 
     /// Whether to take the engine's short cuts (default): a fused kernel for a model
-    /// that has one, and looking only at the walls a bead can reach. Off, every model
-    /// runs part by part and every wall is asked about every bead. Results are the same
-    /// bits either way; this is for checking that, and for profiling.
+    /// that has one, looking only at the walls a bead can reach, and not testing pairs
+    /// too far apart to touch yet ([`crate::pair_wake`]). Off, every model runs part by
+    /// part, every wall is asked about every bead and every listed pair is tested.
+    /// Results are the same bits either way; this is for checking that, and for
+    /// profiling.
     pub fn short_cuts(&mut self, on: bool) -> &mut Self {
         self.fused = on;
         self
@@ -275,6 +277,7 @@ impl SimulationBuilder {
             sim.set_parallel_min(n);
         }
         sim.set_cull_walls(self.fused);
+        sim.set_sleep_pairs(self.fused);
         sim.set_spatial_sort(self.spatial_sort);
         sim.set_wall_lists(self.wall_lists);
         Ok(sim)

@@ -11,6 +11,7 @@ use crate::contact::kernel::{Block, Geometry, Kernel};
 use crate::contact::PartContext;
 use crate::history::{History, PairHistory};
 use crate::material::{MaterialId, MaterialTable};
+use crate::pair_wake::{self, PairWake};
 use crate::particles::Particles;
 use crate::soa::{take_front, Vec3sMut, Vec3sRef};
 use crate::split::Split;
@@ -114,7 +115,8 @@ impl<'a> PairInputs<'a> {
 
 /// Runs the kernel over every listed pair that touches and adds its outputs to `sums`
 /// (zeroed by the caller); afterwards `hist.touching[k]` says whether pair k touches
-/// this step. With `chunks` > 1 the beads are split as [`Split`] says (as planned, or
+/// this step. Pairs asleep in `wake` (one wake-up per listed pair) are not tested, and
+/// those tested and found apart get a new wake-up. With `chunks` > 1 the beads are split as [`Split`] says (as planned, or
 /// evenly if not planned for these beads), one chunk per thread; `blocks` holds one
 /// reusable block per chunk.
 #[allow(clippy::too_many_arguments)]
@@ -122,6 +124,7 @@ pub fn pair_contacts<K: Kernel>(
     kernel: &K,
     inp: &PairInputs<'_>,
     hist: &mut PairHistory,
+    wake: &mut PairWake,
     split: &mut Split,
     blocks: &mut Vec<Box<Block>>,
     team: &Team,
@@ -129,6 +132,7 @@ pub fn pair_contacts<K: Kernel>(
     mut sums: Sums<'_>,
 ) -> Worst {
     let nb = inp.radius.len();
+    let travel = wake.travel;
     if blocks.is_empty() {
         blocks.push(Block::new(hist.stride));
     }
@@ -137,8 +141,8 @@ pub fn pair_contacts<K: Kernel>(
             kernel,
             inp,
             0,
-            &mut hist.data,
-            &mut hist.touching,
+            (&mut hist.data, &mut hist.touching, &mut wake.wake),
+            travel,
             &mut sums,
             0,
             &mut blocks[0],
@@ -156,6 +160,7 @@ pub fn pair_contacts<K: Kernel>(
     let mut parts = Vec::with_capacity(count);
     let mut blocks = blocks.iter_mut();
     let (mut data, mut touching) = (&mut hist.data[..], &mut hist.touching[..]);
+    let mut wakes = &mut wake.wake[..];
     let Sums {
         mut force,
         mut torque,
@@ -164,18 +169,19 @@ pub fn pair_contacts<K: Kernel>(
     for c in 0..count {
         let w = split.seg[c + 1] - split.seg[c];
         let (d, t) = (take_front(&mut data, w), take_front(&mut touching, w));
+        let wk = take_front(&mut wakes, w);
         let b = split.bounds[c + 1] - split.bounds[c];
         let s = Sums {
             force: force.take_front(b),
             torque: torque.take_front(b),
             spin: take_front(&mut spin, b),
         };
-        parts.extend(blocks.next().map(|block| ((d, t, s), block)));
+        parts.extend(blocks.next().map(|block| ((d, t, wk, s), block)));
     }
     let split = &*split;
     team.map(crate::team::STAGE_PAIRS, parts, &|c,
                                                 (
-        (data, touching, mut s),
+        (data, touching, wk, mut s),
         block,
     ): (
         _,
@@ -191,7 +197,16 @@ pub fn pair_contacts<K: Kernel>(
             lo,
             block,
         );
-        pair_chunk(kernel, inp, split.seg[c], data, touching, &mut s, lo, block)
+        pair_chunk(
+            kernel,
+            inp,
+            split.seg[c],
+            (data, touching, wk),
+            travel,
+            &mut s,
+            lo,
+            block,
+        )
     })
     .into_iter()
     .fold(Worst::default(), Worst::then)
@@ -340,62 +355,43 @@ fn touching_pair(b: &Beads<'_>, materials: &MaterialTable, i: u32, j: u32) -> Op
     ))
 }
 
-/// Listed pairs per pre-scan ([`touch_flags`]).
+/// Listed pairs per pre-scan ([`awake_flags`]).
 const SCAN: usize = 256;
 
 crate::integrate::widest! {
-    /// [`touch_flags`] on `isa`.
-    fn touch_flags_widest(
-        pairs: &[[u32; 2]],
+    /// [`awake_flags`] on `isa`.
+    fn awake_flags_widest(
         touching: &[bool],
-        pos: Vec3sRef<'_>,
-        radius: &[f64],
+        wake: &[f64],
+        travel: f64,
         out: &mut [u64; SCAN / 64],
-    ) -> () = touch_flags
+    ) -> () = awake_flags
 }
 
-/// Which of `pairs` (at most [`SCAN`]) the pair loop must visit, as bits (pair q: bit
-/// q % 64 of word q / 64): those that touch, by the pair loop's own test (the same
-/// operations, so the same answer), and those that touched last step (`touching`), whose
-/// history it clears. One loop over the pairs, which the compiler vectorises with
-/// gathers; in a paper run most listed pairs need no visit, and the scalar loop spent
-/// its loads and tests on each of them.
+/// Which of the listed pairs (at most [`SCAN`]) the pair loop must visit, as bits (pair
+/// q: bit q % 64 of word q / 64): those awake at `travel` ([`pair_wake`]), and those
+/// that touched last step (`touching`), whose history the loop clears if they no longer
+/// touch. The loop reads two contiguous arrays and vectorises without gathers; the
+/// pre-scan it replaced gathered eight coordinates a listed pair, and in a paper run
+/// most listed pairs are asleep.
 #[inline(always)]
-fn touch_flags(
-    pairs: &[[u32; 2]],
-    touching: &[bool],
-    pos: Vec3sRef<'_>,
-    radius: &[f64],
-    out: &mut [u64; SCAN / 64],
-) {
+fn awake_flags(touching: &[bool], wake: &[f64], travel: f64, out: &mut [u64; SCAN / 64]) {
     *out = [0; SCAN / 64];
-    let n = radius
-        .len()
-        .min(pos.x.len())
-        .min(pos.y.len())
-        .min(pos.z.len());
-    let Some(last) = n.checked_sub(1) else {
-        return;
-    };
-    let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
-    for ((word, pairs), touching) in out
-        .iter_mut()
-        .zip(pairs.chunks(64))
-        .zip(touching.chunks(64))
-    {
+    for ((word, touching), wake) in out.iter_mut().zip(touching.chunks(64)).zip(wake.chunks(64)) {
         let mut bits = 0u64;
-        for (q, (&[i, j], &was)) in pairs.iter().zip(touching).enumerate() {
-            // listed indices are in range; the clamp only lets the compiler drop its checks
-            let (i, j) = ((i as usize).min(last), (j as usize).min(last));
-            let (dx, dy, dz) = (px[j] - px[i], py[j] - py[i], pz[j] - pz[i]);
-            let rs = radius[i] + radius[j];
-            // Vec3::norm_squared's sum, in its order
-            let dist2 = (dx * dx + dy * dy) + dz * dz;
-            let visit = (dist2 < rs * rs && dist2 > 0.0) | was;
-            bits |= u64::from(visit) << q;
+        for (q, (&was, &w)) in touching.iter().zip(wake).enumerate() {
+            bits |= u64::from(was | pair_wake::awake(travel, w)) << q;
         }
         *word = bits;
     }
+}
+
+/// The wake-up travel of pair (i, j), tested at `travel` and found apart.
+#[inline(always)]
+fn wake_of(b: &Beads<'_>, i: u32, j: u32, travel: f64) -> f64 {
+    let (iu, ju) = (i as usize, j as usize);
+    let d = b.pos.get(ju) - b.pos.get(iu);
+    pair_wake::wake_at(travel, d.norm(), b.radius[iu] + b.radius[ju])
 }
 
 /// Pairs `first..first + data.len()` of the list, whose i are beads of the chunk that
@@ -406,8 +402,8 @@ fn pair_chunk<K: Kernel>(
     kernel: &K,
     inp: &PairInputs<'_>,
     first: usize,
-    data: &mut [History],
-    touching: &mut [bool],
+    (data, touching, wake): (&mut [History], &mut [bool], &mut [f64]),
+    travel: f64,
     sums: &mut Sums<'_>,
     lo: usize,
     block: &mut Block,
@@ -417,21 +413,21 @@ fn pair_chunk<K: Kernel>(
     let params = inp.ctx.pairs;
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
+    let (touching, wake) = (&mut touching[..pairs.len()], &mut wake[..pairs.len()]);
     block.len = 0;
     let isa = crate::contact::isa::Isa::detected();
     let mut visit = [0u64; SCAN / 64];
     for base in (0..pairs.len()).step_by(SCAN) {
         let end = (base + SCAN).min(pairs.len());
-        touch_flags_widest(
+        awake_flags_widest(
             isa,
-            &pairs[base..end],
             &touching[base..end],
-            beads.pos,
-            beads.radius,
+            &wake[base..end],
+            travel,
             &mut visit,
         );
-        // only the pairs that touch or touched: most listed pairs do not (in the drive
-        // some 230 contacts of ~4000 listed)
+        // only the pairs awake or touched: most listed pairs are asleep (in the drive
+        // some 230 contacts of ~3000 listed)
         for (w, &word) in visit.iter().enumerate() {
             let mut word = word;
             while word != 0 {
@@ -446,9 +442,11 @@ fn pair_chunk<K: Kernel>(
                         flush(kernel, &inp.ctx, block, data, first, sums, lo);
                     }
                 } else {
-                    // touched last step (else it would not be visited)
-                    data[k] = [0.0; crate::contact::MAX_HISTORY];
-                    touching[k] = false;
+                    if touching[k] {
+                        data[k] = [0.0; crate::contact::MAX_HISTORY];
+                        touching[k] = false;
+                    }
+                    wake[k] = wake_of(&beads, i, j, travel);
                 }
             }
         }
@@ -462,51 +460,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn touch_flags_pick_the_touching_and_the_touched_at_every_width() {
-        // beads on a jittered line, some overlapping their neighbours; one pair of
-        // coincident beads (distance 0: not a contact); a tile not full
+    fn awake_flags_pick_the_awake_and_the_touched_at_every_width() {
+        // wake-ups around the travel, some exactly at it (awake), some NaN (awake); a
+        // tile not full
         let mut next = crate::testing::uniform(11);
-        let n = 300;
-        let mut pos = crate::soa::Vec3s::new();
-        let radius: Vec<f64> = (0..n).map(|_| 0.5 + 0.1 * next()).collect();
-        for i in 0..n {
-            pos.push(crate::Vec3::new(
-                i as f64 + 0.3 * next(),
-                0.2 * next(),
-                0.2 * next(),
-            ));
-        }
-        pos.set(7, pos.get(6));
-        let pairs: Vec<[u32; 2]> = (0..n as u32)
-            .flat_map(|i| (i + 1..(i + 3).min(n as u32)).map(move |j| [i, j]))
-            .take(SCAN - 56)
-            .collect();
-        let touching: Vec<bool> = (0..pairs.len()).map(|_| next() < 0.2).collect();
-        let expect: Vec<bool> = pairs
+        let n = SCAN - 56;
+        let travel = 0.5;
+        let mut wake: Vec<f64> = (0..n).map(|_| next()).collect();
+        wake[3] = travel;
+        wake[4] = f64::NAN;
+        let touching: Vec<bool> = (0..n).map(|_| next() < 0.2).collect();
+        let expect: Vec<bool> = touching
             .iter()
-            .zip(&touching)
-            .map(|(&[i, j], &was)| {
-                let (i, j) = (i as usize, j as usize);
-                let d = pos.get(j) - pos.get(i);
-                let rs = radius[i] + radius[j];
-                (d.norm_squared() < rs * rs && d.norm_squared() > 0.0) || was
-            })
+            .zip(&wake)
+            .map(|(&was, &w)| was || pair_wake::awake(travel, w))
             .collect();
-        let touch = expect
-            .iter()
-            .zip(&touching)
-            .filter(|(&e, &w)| e && !w)
-            .count();
-        assert!(touch > 20 && expect.iter().any(|&e| !e), "{touch}");
+        assert!(expect[3] && expect[4]);
+        let asleep = expect.iter().filter(|&&e| !e).count();
+        assert!(asleep > 50 && asleep < n - 50, "{asleep}");
         for isa in crate::contact::isa::Isa::available() {
             let mut bits = [u64::MAX; SCAN / 64];
-            touch_flags_widest(isa, &pairs, &touching, pos.view(), &radius, &mut bits);
-            let got: Vec<bool> = (0..pairs.len())
-                .map(|q| bits[q / 64] >> (q % 64) & 1 == 1)
-                .collect();
+            awake_flags_widest(isa, &touching, &wake, travel, &mut bits);
+            let got: Vec<bool> = (0..n).map(|q| bits[q / 64] >> (q % 64) & 1 == 1).collect();
             assert_eq!(got, expect, "{isa:?}");
             // nothing beyond the pairs given
-            assert!((pairs.len()..SCAN).all(|q| bits[q / 64] >> (q % 64) & 1 == 0));
+            assert!((n..SCAN).all(|q| bits[q / 64] >> (q % 64) & 1 == 0));
         }
     }
 

@@ -201,7 +201,32 @@ widest! {
 
 widest! {
     /// [`first_half_chunk`] on `isa`.
-    fn first_half_widest(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool = first_half_chunk
+    fn first_half_widest(b: FirstHalf<'_>, dt: f64, lim2: f64) -> Moved = first_half_chunk
+}
+
+/// What a first half found: whether a bead moved more than the list allows, and the
+/// largest |vx| + |vy| + |vz| of the drift (as the bits of a non-negative f64, or of a
+/// NaN, which compare above every number: a bound on each bead's move, for
+/// [`crate::pair_wake`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Moved {
+    pub past_limit: bool,
+    pub fastest_bits: u64,
+}
+
+impl Moved {
+    /// The largest |vx| + |vy| + |vz| of the drift (m/s; NaN if a velocity was NaN).
+    pub fn fastest(self) -> f64 {
+        f64::from_bits(self.fastest_bits)
+    }
+
+    /// Combines two chunks' (in any order: the same result).
+    pub fn and(self, o: Moved) -> Moved {
+        Moved {
+            past_limit: self.past_limit | o.past_limit,
+            fastest_bits: self.fastest_bits.max(o.fastest_bits),
+        }
+    }
 }
 
 /// One chunk of beads for the first half (index 0 is the chunk's first bead): what the
@@ -217,7 +242,7 @@ struct FirstHalf<'a> {
 /// one before had written). Each bead gets `kick_one`'s operations in its order, so
 /// the same bits.
 #[inline(always)]
-fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> bool {
+fn first_half_chunk(b: FirstHalf<'_>, dt: f64, lim2: f64) -> Moved {
     match b.ref_pos {
         Some(r) => first_half_loop::<true>(b.kick, b.pos, r, dt, lim2),
         None => first_half_loop::<false>(b.kick, b.pos, NO_REFS, dt, lim2),
@@ -239,7 +264,7 @@ fn first_half_loop<const CHECK: bool>(
     r: Vec3sRef<'_>,
     dt: f64,
     lim2: f64,
-) -> bool {
+) -> Moved {
     let n = k.spin.len();
     let h = 0.5 * dt;
     let Kick {
@@ -261,11 +286,16 @@ fn first_half_loop<const CHECK: bool>(
     // pointers than there are registers and was not vectorised
     kick_spins::<true>(&mut omega, &mut torque, spin, ii, h);
     let mut moved = false;
+    // the largest speed bound as bits: for non-negative floats (and NaN, above them) the
+    // integers' order is the numbers', and an integer maximum vectorises where a float
+    // one (NaN rules) does not
+    let mut fastest = 0u64;
     for i in 0..n {
         let a = h * im[i];
         let v = (vx[i] + fx[i] * a, vy[i] + fy[i] * a, vz[i] + fz[i] * a);
         (vx[i], vy[i], vz[i]) = v;
         (fx[i], fy[i], fz[i]) = (0.0, 0.0, 0.0);
+        fastest = fastest.max((v.0.abs() + v.1.abs() + v.2.abs()).to_bits());
         let x = (xx[i] + v.0 * dt, xy[i] + v.1 * dt, xz[i] + v.2 * dt);
         (xx[i], xy[i], xz[i]) = x;
         if CHECK {
@@ -273,13 +303,16 @@ fn first_half_loop<const CHECK: bool>(
             moved |= (dx * dx + dy * dy) + dz * dz > lim2;
         }
     }
-    moved
+    Moved {
+        past_limit: moved,
+        fastest_bits: fastest,
+    }
 }
 
 /// First half with the neighbour-list check fused in: kicks and drifts every particle,
 /// zeroes its force, torque and spin resistance for the next evaluation, and returns
 /// whether one has moved more than sqrt(lim2) from `ref_pos` (not checked when `ref_pos`
-/// is not one per particle). Thread c takes beads `bounds[c]..bounds[c + 1]` (one
+/// is not one per particle) and the drift's largest |vx| + |vy| + |vz|. Thread c takes beads `bounds[c]..bounds[c + 1]` (one
 /// chunk: this thread); each particle is computed alone, so the result does not depend
 /// on them.
 pub fn first_half_moved(
@@ -289,7 +322,7 @@ pub fn first_half_moved(
     lim2: f64,
     team: &Team,
     bounds: &[usize],
-) -> bool {
+) -> Moved {
     let Particles {
         pos,
         vel,
@@ -369,7 +402,7 @@ pub fn first_half_moved(
         run(bounds[c], pos, vel, omega, force, torque, spin)
     })
     .into_iter()
-    .any(|m| m)
+    .fold(Moved::default(), Moved::and)
 }
 
 /// Second half: v += F dt/2m with the new forces. Returns the first particle whose
@@ -515,6 +548,7 @@ mod tests {
         let dt = 0.01;
         let (mut xe, mut ve, mut we) = (Vec3s::new(), Vec3s::new(), Vec3s::new());
         let mut worst: f64 = 0.0;
+        let mut fastest: f64 = 0.0;
         for i in 0..im.len() {
             let (mut v, mut w) = (v0.get(i), w0.get(i));
             kick_one(
@@ -527,6 +561,7 @@ mod tests {
                 im[i],
                 ii[i],
             );
+            fastest = fastest.max(v.x.abs() + v.y.abs() + v.z.abs());
             let mut x = x0.get(i);
             x += v * dt;
             worst = worst.max((x - refs.get(i)).norm_squared());
@@ -553,7 +588,8 @@ mod tests {
                     ref_pos: Some(refs.view()),
                 };
                 let m = first_half_widest(isa, b, dt, lim2);
-                assert_eq!(m, moved, "{isa:?} list check");
+                assert_eq!(m.past_limit, moved, "{isa:?} list check");
+                assert_eq!(m.fastest(), fastest, "{isa:?} fastest");
                 assert_eq!(bits(&x), bits(&xe), "{isa:?} position");
                 assert_eq!(bits(&v), bits(&ve), "{isa:?} velocity");
                 assert_eq!(bits(&w), bits(&we), "{isa:?} spin");

@@ -22,6 +22,7 @@ pub mod integrate;
 pub mod material;
 pub mod motion;
 pub mod neighbor;
+pub mod pair_wake;
 pub mod particles;
 pub mod pipeline;
 pub mod reorder;

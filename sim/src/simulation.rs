@@ -53,6 +53,10 @@ pub struct Simulation {
     pair_spare: PairHistory,
     old_pairs: Vec<[u32; 2]>,
     pair_blocks: Vec<Box<crate::contact::kernel::Block>>,
+    /// Which listed pairs the pair stage may skip, made again with the list.
+    pair_wake: crate::pair_wake::PairWake,
+    /// Let pairs sleep (off: every listed pair is tested each step).
+    sleep_pairs: bool,
     /// How the beads and the pair list are shared among threads.
     split: Split,
     /// Per parallel stage, each thread's time in it since the last rebalance (s).
@@ -128,6 +132,8 @@ impl Simulation {
             pair_spare: PairHistory::new(stride),
             old_pairs: Vec::new(),
             pair_blocks: Vec::new(),
+            pair_wake: Default::default(),
+            sleep_pairs: true,
             split: Split::default(),
             busy: Vec::new(),
             pairs_dirty: true,
@@ -169,6 +175,10 @@ impl Simulation {
 
     pub(crate) fn set_spatial_sort(&mut self, on: bool) {
         self.spatial_sort = on && self.model.can_mirror();
+    }
+
+    pub(crate) fn set_sleep_pairs(&mut self, on: bool) {
+        self.sleep_pairs = on;
     }
 
     pub(crate) fn set_cull_walls(&mut self, on: bool) {
@@ -293,6 +303,17 @@ impl Simulation {
         )
     }
 
+    /// Listed pairs asleep after the last step: apart by more than the beads can have
+    /// closed since they were last tested (see [`crate::pair_wake`]).
+    pub fn sleeping_pairs(&self) -> usize {
+        let travel = self.pair_wake.travel;
+        self.pair_wake
+            .wake
+            .iter()
+            .filter(|&&w| !crate::pair_wake::awake(travel, w))
+            .count()
+    }
+
     pub fn add_body_force(&mut self, f: Box<dyn BodyForce>) {
         self.body_forces.push(f);
     }
@@ -400,6 +421,13 @@ impl Simulation {
             &self.team,
             self.split.bounds(),
         );
+        // off, a travel of NaN wakes every pair
+        let fastest = if self.sleep_pairs {
+            moved.fastest()
+        } else {
+            f64::NAN
+        };
+        self.pair_wake.advance(fastest, dt);
         t = self.timers.add(Stage::IntegrateFirst, t);
 
         let t_new = self.world.time + dt;
@@ -409,7 +437,7 @@ impl Simulation {
             .extend(self.world.bodies.iter().map(|b| (b.disp, b.vel)));
         t = self.timers.add(Stage::WallMotion, t);
 
-        if moved || self.neighbors.must_rebuild(n) {
+        if moved.past_limit || self.neighbors.must_rebuild(n) {
             if self.spatial_sort {
                 self.renumber();
             }
@@ -421,7 +449,12 @@ impl Simulation {
                 .carry(&self.old_pairs, &self.neighbors.pairs, &mut self.pair_spare);
             self.pairs_dirty = true;
         }
-        if self.pairs_dirty {
+        if self.pairs_dirty || !self.pair_wake.fits(self.neighbors.pairs.len()) {
+            self.pair_wake.reset(
+                self.neighbors.pairs.len(),
+                self.world.particles.pos.view(),
+                self.neighbors.skin,
+            );
             self.split.invalidate();
             self.pairs_dirty = false;
             self.near_dirty = true;
@@ -489,6 +522,7 @@ impl Simulation {
             kernel,
             &pin,
             &mut self.pair_hist,
+            &mut self.pair_wake,
             &mut self.split,
             &mut self.pair_blocks,
             &self.team,

@@ -90,6 +90,14 @@ fn short_cuts_change_no_bit() {
     fast.run_steps(steps).expect("stable");
     plain.run_steps(steps).expect("stable");
     assert!(fast.contact_counts().1 > 10, "wall contacts were exercised");
+    // pairs slept (most listed pairs, in a bed at rest), and none does without the cuts
+    let listed = fast.listed_pairs();
+    assert!(
+        fast.sleeping_pairs() * 4 > listed,
+        "{} of {listed} asleep",
+        fast.sleeping_pairs()
+    );
+    assert_eq!(plain.sleeping_pairs(), 0);
     assert_eq!(state_bits(&fast), state_bits(&plain));
     // the floor tested through segment lists throughout, and never
     for lists in [WallLists::Always, WallLists::Never] {
