@@ -79,3 +79,20 @@ fn resume_without_checkpoint_says_why() {
     let err = runner::resume(&opts(tmp.path(), None)).expect_err("nothing to resume");
     assert!(format!("{err:#}").contains("checkpoint.bin"), "{err:#}");
 }
+
+#[test]
+fn a_checkpoint_of_another_format_is_named_as_such() {
+    // an earlier layout's file: its format string, then a body this build cannot read
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let mut bytes = bincode::serialize("vibrotwin-checkpoint/1").expect("serialise");
+    bytes.extend_from_slice(&[7u8; 64]);
+    std::fs::write(tmp.path().join("checkpoint.bin"), bytes).expect("write");
+    let err = runner::resume(&opts(tmp.path(), None)).expect_err("another format");
+    let msg = format!("{err:#}");
+    assert!(msg.contains("format 'vibrotwin-checkpoint/1'"), "{msg}");
+    assert!(msg.contains("another version"), "{msg}");
+    // and bytes that are no checkpoint at all are called damaged
+    std::fs::write(tmp.path().join("checkpoint.bin"), [0xffu8; 3]).expect("write");
+    let err = runner::resume(&opts(tmp.path(), None)).expect_err("damaged");
+    assert!(format!("{err:#}").contains("or damaged"), "{err:#}");
+}

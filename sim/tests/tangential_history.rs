@@ -43,7 +43,7 @@ fn load_unload_sequence_follows_4b_and_4c() {
         dt: 1e-4,
         pairs: &p,
     };
-    let mut history = [0.0; 8];
+    let mut history = [0.0; sim::contact::MAX_HISTORY];
     for (k, d) in [1e-6, 4e-6, 9e-6, 4e-6, 1e-6].into_iter().enumerate() {
         let mut c = [contact(d, Vec3::new(1e-3, 0.0, 0.0), 1.0)];
         c[0].history = history;
@@ -71,7 +71,7 @@ fn sliding_caps_force_and_stored_force_at_coulomb() {
         dt: 1e-4,
         pairs: &p,
     };
-    let mut history = [0.0; 8];
+    let mut history = [0.0; sim::contact::MAX_HISTORY];
     let mut last = 0.0;
     for d in [1e-6, 4e-6, 9e-6] {
         let mut c = [contact(d, Vec3::new(1e-3, 0.0, 0.0), 4e-3)];
@@ -94,7 +94,8 @@ fn stored_force_follows_a_rigidly_rotating_contact() {
         pairs: &p,
     };
     let f0 = 1e-3;
-    let mut history = [f0, 0.0, 0.0, 8.0 * 1e6 * 1e-3, 0.0, 0.0, 0.0, 0.0];
+    let mut history = [0.0; sim::contact::MAX_HISTORY];
+    history[..4].copy_from_slice(&[f0, 0.0, 0.0, 8.0 * 1e6 * 1e-3]);
     let steps = 1000;
     for k in 1..=steps {
         let a = std::f64::consts::FRAC_PI_2 * k as f64 / steps as f64;

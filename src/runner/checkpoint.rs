@@ -7,7 +7,8 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-const FORMAT: &str = "vibrotwin-checkpoint/1";
+/// The layout of `checkpoint.bin`: 2 since contact histories are 4 slots, not 8.
+const FORMAT: &str = "vibrotwin-checkpoint/2";
 
 #[derive(Debug, Serialize, Deserialize)]
 pub(crate) struct RunCheckpoint {
@@ -45,14 +46,17 @@ pub(crate) fn load(dir: &Path) -> Result<RunCheckpoint> {
             path.display()
         )
     })?;
-    let ck: RunCheckpoint = bincode::deserialize(&bytes)
-        .with_context(|| format!("{}: not a vibrotwin checkpoint, or damaged", path.display()))?;
-    if ck.format != FORMAT {
+    // the format first (it leads the file), so that a checkpoint of another layout
+    // is named as such rather than taken for a damaged one
+    let damaged = || format!("{}: not a vibrotwin checkpoint, or damaged", path.display());
+    let format: String = bincode::deserialize(&bytes).with_context(damaged)?;
+    if format != FORMAT {
         bail!(
-            "{}: format '{}', expected '{FORMAT}'",
+            "{}: format '{format}', expected '{FORMAT}' (written by another version of \
+             vibrotwin: run it with that version, or start the run again)",
             path.display(),
-            ck.format
         );
     }
+    let ck: RunCheckpoint = bincode::deserialize(&bytes).with_context(damaged)?;
     Ok(ck)
 }

@@ -21,8 +21,13 @@ use crate::error::SimError;
 use crate::material::PairParams;
 use crate::Vec3;
 
-/// Per-contact history capacity in f64 slots, summed over all parts of a model.
-pub const MAX_HISTORY: usize = 8;
+/// Per-contact history capacity in f64 slots, summed over all parts of a model: the
+/// most that the registered parts need together (the tangential part's 4). Every
+/// listed pair keeps this many slots whether it touches or not, so it is kept at what
+/// is needed: at 8 the paper case's late fill was 7 % slower (docs/PERFORMANCE.md,
+/// round n). A part that needs more raises it (a model that does not fit is refused
+/// with a message that says so).
+pub const MAX_HISTORY: usize = 4;
 
 /// One contact between particle `i` and a particle `j` or a wall, as the parts see it.
 ///
@@ -202,7 +207,10 @@ impl ContactModel {
         if offset > MAX_HISTORY {
             return Err(SimError::invalid(
                 "contact",
-                format!("the parts need {offset} history slots, more than {MAX_HISTORY}"),
+                format!(
+                    "the parts need {offset} history slots, more than the engine's \
+                     {MAX_HISTORY} (raise sim::contact::MAX_HISTORY for such a model)"
+                ),
             ));
         }
         let names: Vec<&str> = laid.iter().map(|(p, _)| p.name()).collect();
