@@ -116,9 +116,9 @@ impl<'a> PairInputs<'a> {
 /// Runs the kernel over every listed pair that touches and adds its outputs to `sums`
 /// (zeroed by the caller); afterwards `hist.touching[k]` says whether pair k touches
 /// this step. Pairs asleep in `wake` (one wake-up per listed pair) are not tested, and
-/// those tested and found apart get a new wake-up. With `chunks` > 1 the beads are split as [`Split`] says (as planned, or
-/// evenly if not planned for these beads), one chunk per thread; `blocks` holds one
-/// reusable block per chunk.
+/// those tested and found apart get a new wake-up. With `chunks` > 1 the beads are
+/// split as [`Split`] says (as planned, or evenly if not planned for these beads), one
+/// chunk per thread; `blocks` holds one reusable block per chunk.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_contacts<K: Kernel>(
     kernel: &K,
