@@ -312,9 +312,9 @@ fn first_half_loop<const CHECK: bool>(
 /// First half with the neighbour-list check fused in: kicks and drifts every particle,
 /// zeroes its force, torque and spin resistance for the next evaluation, and returns
 /// whether one has moved more than sqrt(lim2) from `ref_pos` (not checked when `ref_pos`
-/// is not one per particle) and the drift's largest |vx| + |vy| + |vz|. Thread c takes beads `bounds[c]..bounds[c + 1]` (one
-/// chunk: this thread); each particle is computed alone, so the result does not depend
-/// on them.
+/// is not one per particle) and the drift's largest |vx| + |vy| + |vz| ([`Moved`]).
+/// Thread c takes beads `bounds[c]..bounds[c + 1]` (one chunk: this thread); each
+/// particle is computed alone, so the result does not depend on them.
 pub fn first_half_moved(
     p: &mut Particles,
     dt: f64,
