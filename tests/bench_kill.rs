@@ -55,8 +55,13 @@ async fn kill_9_host_box_watchdog_stops_the_drive() {
     // The watchdog counts from the last request, which came before the kill; 1 ms ticker.
     assert!(after <= watchdog + Duration::from_millis(50), "{after:?}");
 
-    // Everything up to the last flush is there and valid.
+    // Everything up to the last flush is there and valid; a kill inside a write may
+    // have cut a file's last row short, which is left out and reported.
     let run = read_run(&out.join("paper-A0.30_f50")).expect("record readable after kill -9");
+    for file in ["displacement.csv", "heap.csv", "events.csv"] {
+        assert!(run.torn.iter().filter(|t| t.file == file).count() <= 1);
+    }
+    eprintln!("torn last lines: {:?}", run.torn);
     assert!(
         run.displacement.len() > 2000,
         "{} rows",

@@ -129,3 +129,50 @@ fn damage_is_reported_with_file_line_and_field() {
         "{e}"
     );
 }
+
+/// A writer killed mid-`write` leaves the last line without its newline, perhaps cut
+/// inside a number: that line is left out and reported, in every file; the same text
+/// with its newline, or an open line that is not the last, is read as usual.
+#[test]
+fn a_last_line_cut_short_is_left_out_and_reported() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path().join("r");
+    write_record(&d, None);
+    let cut = |file: &str, tail: &str| {
+        let p = d.join(file);
+        let mut text = std::fs::read_to_string(&p).expect("read");
+        text.push_str(tail);
+        std::fs::write(&p, text).expect("write");
+    };
+    // a valid-looking row whose value was cut ("0.123456" written as "0.12")
+    cut("displacement.csv", "1.0000000,0.12");
+    cut("heap.csv", "1.00");
+    cut("events.csv", "0.9,dri");
+    let r = read_run(&d).expect("readable with torn tails");
+    assert_eq!(r.displacement.len(), 1000, "the cut row is not a sample");
+    assert_eq!(r.heap.len(), 50);
+    assert_eq!(r.events.len(), 1);
+    let torn: Vec<(&str, u64, &str)> = r
+        .torn
+        .iter()
+        .map(|t| (t.file, t.line, t.text.as_str()))
+        .collect();
+    assert_eq!(
+        torn,
+        [
+            ("displacement.csv", 1002, "1.0000000,0.12"),
+            ("heap.csv", 52, "1.00"),
+            ("events.csv", 3, "0.9,dri"),
+        ]
+    );
+    // the same damage with its newline is an error that names the line
+    let e = damaged("heap.csv", |t| t.to_string() + "1.00\n");
+    assert!(
+        e.contains("heap.csv:52") && e.contains("expected 2 columns"),
+        "{e}"
+    );
+    // a complete record reports nothing torn
+    let clean = dir.path().join("c");
+    write_record(&clean, None);
+    assert!(read_run(&clean).expect("valid").torn.is_empty());
+}

@@ -73,6 +73,12 @@ fn check(runs: &[PathBuf]) -> anyhow::Result<()> {
                 g.file, g.line, g.from_s, g.to_s
             );
         }
+        for t in &r.torn {
+            println!(
+                "  {} line {}: `{}` has no newline (a writer stopped mid-row): left out",
+                t.file, t.line, t.text
+            );
+        }
     }
     Ok(())
 }

@@ -5,7 +5,7 @@ pub mod reader;
 pub mod run_toml;
 pub mod writer;
 
-pub use reader::{read_run, Gap, ReadError, RunRecord};
+pub use reader::{read_run, Gap, ReadError, RunRecord, Torn};
 pub use run_toml::{RunToml, FORMAT};
 pub use writer::{RecordWriter, Recorder, WriteError};
 

@@ -4,6 +4,11 @@
 //! sampled series are found and reported, never interpolated over: a gap is a step in
 //! time larger than `GAP_FACTOR` times the series' median step, plus any `gap` events
 //! the bench itself wrote.
+//!
+//! Every row ends with a newline; the writer writes whole rows only, but a writer killed
+//! in the middle of a `write` (SIGKILL can cut one short) leaves the file's last line
+//! without its newline, perhaps cut inside a number. Such a last line is incomplete: it
+//! is left out and reported ([`Torn`]), never read as a row.
 
 use std::path::{Path, PathBuf};
 
@@ -53,6 +58,16 @@ pub struct Event {
     pub detail: String,
 }
 
+/// A file's last line left out because it has no newline: the tail of a writer that
+/// was killed mid-row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Torn {
+    pub file: &'static str,
+    pub line: u64,
+    /// What the line held (as text, lossily if it was cut inside a character).
+    pub text: String,
+}
+
 /// A validated run.
 #[derive(Debug, Clone)]
 pub struct RunRecord {
@@ -62,6 +77,8 @@ pub struct RunRecord {
     pub heap: Vec<(f64, f64)>,
     pub events: Vec<Event>,
     pub gaps: Vec<Gap>,
+    /// Last lines left out for want of a newline (at most one a file).
+    pub torn: Vec<Torn>,
 }
 
 /// Reads and validates a run folder.
@@ -73,11 +90,12 @@ pub fn read_run(dir: &Path) -> Result<RunRecord, ReadError> {
         });
     }
     let run = read_run_toml(&dir.join("run.toml"))?;
-    let displacement = read_series(&dir.join("displacement.csv"), super::DISPLACEMENT_HEADER)?;
-    let heap = read_series(&dir.join("heap.csv"), super::HEAP_HEADER)?;
-    let events_path = dir.join("events.csv");
-    let events = if events_path.exists() {
-        read_events(&events_path)?
+    let mut torn = Vec::new();
+    let mut lines = |file: &'static str| complete_lines(dir, file, &mut torn);
+    let displacement = read_series(&lines("displacement.csv")?, super::DISPLACEMENT_HEADER)?;
+    let heap = read_series(&lines("heap.csv")?, super::HEAP_HEADER)?;
+    let events = if dir.join("events.csv").exists() {
+        read_events(&lines("events.csv")?)?
     } else {
         Vec::new()
     };
@@ -96,7 +114,36 @@ pub fn read_run(dir: &Path) -> Result<RunRecord, ReadError> {
         heap: heap.into_iter().map(|(_, t, v)| (t, v)).collect(),
         events,
         gaps,
+        torn,
     })
+}
+
+/// A CSV file of the run, read whole: its path and its complete lines. A last line with
+/// no newline after it is cut off and noted in `torn` (see the module's doc), unless it
+/// is the only line (a header written without one).
+struct Csv {
+    path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+fn complete_lines(dir: &Path, file: &'static str, torn: &mut Vec<Torn>) -> Result<Csv, ReadError> {
+    let path = dir.join(file);
+    let mut bytes = std::fs::read(&path).map_err(|source| ReadError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    if bytes.last().is_some_and(|&b| b != b'\n') {
+        if let Some(end) = bytes.iter().rposition(|&b| b == b'\n') {
+            let tail = bytes.split_off(end + 1);
+            let line = bytes.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
+            torn.push(Torn {
+                file,
+                line,
+                text: String::from_utf8_lossy(&tail).into_owned(),
+            });
+        }
+    }
+    Ok(Csv { path, bytes })
 }
 
 fn read_run_toml(path: &Path) -> Result<RunToml, ReadError> {
@@ -142,15 +189,12 @@ fn read_run_toml(path: &Path) -> Result<RunToml, ReadError> {
 }
 
 /// Reads a two-column numeric series with its exact header; rows are (line, t, value).
-fn read_series(path: &Path, header: [&str; 2]) -> Result<Vec<(u64, f64, f64)>, ReadError> {
-    let file = std::fs::File::open(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+fn read_series(csv: &Csv, header: [&str; 2]) -> Result<Vec<(u64, f64, f64)>, ReadError> {
+    let path = &csv.path;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
-        .from_reader(file);
+        .from_reader(&csv.bytes[..]);
     check_header(path, &mut rdr, &header)?;
     let mut rows = Vec::new();
     let mut prev_t = f64::NEG_INFINITY;
@@ -181,15 +225,12 @@ fn read_series(path: &Path, header: [&str; 2]) -> Result<Vec<(u64, f64, f64)>, R
     Ok(rows)
 }
 
-fn read_events(path: &Path) -> Result<Vec<Event>, ReadError> {
-    let file = std::fs::File::open(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+fn read_events(csv: &Csv) -> Result<Vec<Event>, ReadError> {
+    let path = &csv.path;
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
-        .from_reader(file);
+        .from_reader(&csv.bytes[..]);
     check_header(path, &mut rdr, &super::EVENTS_HEADER)?;
     let mut out = Vec::new();
     let mut prev_t = f64::NEG_INFINITY;

@@ -143,7 +143,8 @@ impl Recorder {
 }
 
 /// A file and the complete rows not yet written to it. Rows are only ever written whole,
-/// in one `write_all` per flush, so a killed process leaves no half row behind.
+/// in one `write_all` per flush; a SIGKILL in the middle of that write can still cut its
+/// last row short, which the reader then leaves out and reports (`record::Torn`).
 struct RowFile {
     path: PathBuf,
     file: File,
