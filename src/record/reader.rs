@@ -118,14 +118,15 @@ pub fn read_run(dir: &Path) -> Result<RunRecord, ReadError> {
     })
 }
 
-/// A CSV file of the run, read whole: its path and its complete lines. A last line with
-/// no newline after it is cut off and noted in `torn` (see the module's doc), unless it
-/// is the only line (a header written without one).
+/// A CSV file of the run, read whole: its path and its complete lines.
 struct Csv {
     path: PathBuf,
     bytes: Vec<u8>,
 }
 
+/// Reads `file` of the run in `dir`. A last line with no newline after it is cut off and
+/// noted in `torn` (see the module's doc), unless it is the only line (a header written
+/// without one).
 fn complete_lines(dir: &Path, file: &'static str, torn: &mut Vec<Torn>) -> Result<Csv, ReadError> {
     let path = dir.join(file);
     let mut bytes = std::fs::read(&path).map_err(|source| ReadError::Io {
