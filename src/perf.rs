@@ -26,6 +26,37 @@ pub struct Measurement {
     pub particle_steps_per_s: f64,
     /// (stage, microseconds per step)
     pub stages: Vec<(String, f64)>,
+    /// Each split stage's parts on the threads, µs per split step (none on one thread;
+    /// see [`crate::runner::Summary::thread_parts`]).
+    pub thread_parts: std::collections::BTreeMap<String, crate::runner::ThreadParts>,
+}
+
+impl Measurement {
+    /// The threads' parts of the first kick, the pair contacts and the wall contacts,
+    /// µs per split step, as "a/b kick · a/b pairs · a/b walls" ("-" on one thread).
+    pub fn parts_cell(&self) -> String {
+        let cell: Vec<String> = [
+            (Stage::IntegrateFirst, "kick"),
+            (Stage::PairContacts, "pairs"),
+            (Stage::WallContacts, "walls"),
+        ]
+        .iter()
+        .filter_map(|(stage, short)| {
+            let p = self.thread_parts.get(stage.name())?;
+            let each: Vec<String> = p
+                .us_per_split_step
+                .iter()
+                .map(|u| format!("{u:.1}"))
+                .collect();
+            Some(format!("{} {short}", each.join("/")))
+        })
+        .collect();
+        if cell.is_empty() {
+            "-".to_string()
+        } else {
+            cell.join(" · ")
+        }
+    }
 }
 
 /// The paper's case scaled to `beads`: trough length and width grow by sqrt(N / 1500).
@@ -134,12 +165,50 @@ pub fn measure(
         us_per_step: wall * 1e6 / steps as f64,
         particle_steps_per_s: beads as f64 * steps as f64 / wall,
         stages,
+        thread_parts: crate::runner::thread_parts(&sc.sim),
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_threads_report_each_thread_s_part_of_the_split_stages() {
+        let paper = crate::config::load(std::path::Path::new("configs/paper.toml"), &[])
+            .expect("the paper config loads");
+        // above sim's PARALLEL_MIN_PARTICLES, so that the bed is split
+        let n = 2 * sim::simulation::PARALLEL_MIN_PARTICLES;
+        let cfg = bed_config(&paper, n);
+        let m = measure(&cfg, n, 2, 5, SAMPLE_EVERY).expect("runs");
+        let names = [
+            Stage::IntegrateFirst.name(),
+            Stage::PairContacts.name(),
+            Stage::WallContacts.name(),
+        ];
+        assert_eq!(
+            m.thread_parts
+                .keys()
+                .map(String::as_str)
+                .collect::<Vec<_>>(),
+            {
+                let mut k = names.to_vec();
+                k.sort_unstable();
+                k
+            }
+        );
+        for (name, p) in &m.thread_parts {
+            assert_eq!(p.split_steps, SAMPLE_EVERY, "{name}");
+            assert_eq!(p.us_per_split_step.len(), 2, "{name}");
+            assert!(
+                p.us_per_split_step.iter().all(|&u| u > 0.0),
+                "{name}: {p:?}"
+            );
+        }
+        let cell = m.parts_cell();
+        assert_eq!(cell.matches('/').count(), 3, "{cell}");
+        assert!(cell.contains("kick") && cell.contains("pairs") && cell.contains("walls"));
+    }
 
     #[test]
     fn a_small_bed_is_measured_and_its_counts_are_averaged() {
@@ -160,6 +229,8 @@ mod tests {
             "{staged} {}",
             m.us_per_step
         );
+        // one thread: no parts
+        assert!(m.thread_parts.is_empty() && m.parts_cell() == "-");
         let scaled = bed_config(&paper, 15_000);
         assert!((scaled.trough.length_mm / paper.trough.length_mm - 10f64.sqrt()).abs() < 1e-12);
     }

@@ -104,8 +104,9 @@ fn tiny_run_writes_vtk_snapshots_and_collections() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("read"))
             .expect("summary parses");
     assert_eq!(summary["n_total"], 30);
-    // one thread: never crowded
+    // one thread: never crowded, and no stage split among threads
     assert_eq!(summary["crowded_steps"], 0);
+    assert_eq!(summary["thread_parts"], serde_json::json!({}));
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).expect("read csv");
     assert!(csv.starts_with("t_s,discharged,in_trough,"), "{csv:.80}");
 

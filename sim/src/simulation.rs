@@ -266,8 +266,28 @@ impl Simulation {
         &self.timers
     }
 
+    /// Starts the stage times and the threads' part times ([`Simulation::thread_parts`])
+    /// from zero.
     pub fn reset_timers(&mut self) {
         self.timers.reset();
+        self.team.reset_parts();
+    }
+
+    /// For each stage split among the threads (the first kick, the pair contacts and the
+    /// wall contacts with the second kick), how many steps split it and the time each
+    /// thread's part took, since the simulation was built or its timers reset. The
+    /// stage's own time ([`Simulation::timers`]) is the slowest part's plus the hand-off;
+    /// on one thread, or in steps taken on one, nothing is added here.
+    pub fn thread_parts(&self) -> Vec<(Stage, crate::team::StageParts)> {
+        let parts = self.team.parts();
+        [
+            (Stage::IntegrateFirst, crate::team::STAGE_FIRST),
+            (Stage::PairContacts, crate::team::STAGE_PAIRS),
+            (Stage::WallContacts, crate::team::STAGE_BEADS),
+        ]
+        .into_iter()
+        .map(|(stage, k)| (stage, parts.get(k).cloned().unwrap_or_default()))
+        .collect()
     }
 
     pub fn threads(&self) -> usize {

@@ -68,3 +68,39 @@ fn a_team_whose_workers_start_late_steps_on_one_thread_and_says_so() {
     assert_eq!(bits(&one), bits(&late));
     assert_eq!(bits(&one), bits(&fine));
 }
+
+#[test]
+fn each_split_stage_reports_its_threads_parts() {
+    let mut two = cloud(2);
+    std::sync::Arc::get_mut(&mut two.team)
+        .expect("not shared")
+        .set_late_after(std::time::Duration::from_secs(3600));
+    two.run_steps(300).expect("stable");
+    let parts = two.thread_parts();
+    let stages: Vec<Stage> = parts.iter().map(|(s, _)| *s).collect();
+    assert_eq!(
+        stages,
+        [
+            Stage::IntegrateFirst,
+            Stage::PairContacts,
+            Stage::WallContacts
+        ]
+    );
+    for (stage, p) in &parts {
+        // every step split every stage, and a part runs within its stage
+        assert_eq!(p.runs, 300, "{stage:?}");
+        assert_eq!(p.seconds.len(), 2);
+        let whole = two.timers().get(*stage).as_secs_f64();
+        assert!(
+            p.seconds.iter().all(|&s| s > 0.0 && s <= whole),
+            "{stage:?}: {:?} of {whole}",
+            p.seconds
+        );
+    }
+    two.reset_timers();
+    assert!(two.thread_parts().iter().all(|(_, p)| p.runs == 0));
+    // one thread: nothing is split
+    let mut one = cloud(1);
+    one.run_steps(20).expect("stable");
+    assert!(one.thread_parts().iter().all(|(_, p)| p.runs == 0));
+}

@@ -79,6 +79,15 @@ struct Shared {
     late: AtomicU64,
 }
 
+/// One parallel stage's split since [`Team::reset_parts`]: how many times it was split
+/// among the threads, and the seconds each thread's part took in all (`seconds[c]`:
+/// thread c).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageParts {
+    pub runs: u64,
+    pub seconds: Vec<f64>,
+}
+
 /// The threads of a simulation: the caller plus `threads - 1` workers.
 pub struct Team {
     shared: Arc<Shared>,
@@ -86,6 +95,10 @@ pub struct Team {
     /// Nanoseconds spent in part c of stage s since [`Team::take_busy`], at
     /// `s * threads + c`.
     busy: Vec<AtomicU64>,
+    /// The same since [`Team::reset_parts`], and how often each stage was split
+    /// (`runs[s]`): what [`Team::parts`] reports. Written by the owner only.
+    total: Vec<AtomicU64>,
+    runs: Vec<AtomicU64>,
     /// A worker's part that starts this long after it was posted is late ([`LATE`]).
     late_after: std::time::Duration,
 }
@@ -128,6 +141,8 @@ impl Team {
                         shared,
                         workers,
                         busy: Vec::new(),
+                        total: Vec::new(),
+                        runs: Vec::new(),
                         late_after: LATE,
                     };
                     drop(team);
@@ -135,15 +150,43 @@ impl Team {
                 }
             }
         }
-        let busy = (0..STAGES * (extra + 1))
-            .map(|_| AtomicU64::new(0))
-            .collect();
+        let counters = |n: usize| (0..n).map(|_| AtomicU64::new(0)).collect();
         Ok(Team {
             shared,
             workers,
-            busy,
+            busy: counters(STAGES * (extra + 1)),
+            total: counters(STAGES * (extra + 1)),
+            runs: counters(STAGES),
             late_after: LATE,
         })
+    }
+
+    /// Per stage (below [`STAGES`]), the times its parts took since the last
+    /// [`Team::reset_parts`] (part c is thread c's) and how many times it was split among
+    /// the threads; a stage run on one thread adds nothing. What two threads' times say
+    /// about the split: equal parts are a balanced stage, and a part that takes nearly
+    /// what one thread takes over all the beads is a thread slowed by sharing the
+    /// machine, not by its share.
+    pub fn parts(&self) -> Vec<StageParts> {
+        let t = self.threads();
+        self.total
+            .chunks(t)
+            .zip(&self.runs)
+            .map(|(parts, runs)| StageParts {
+                runs: runs.load(Ordering::Relaxed),
+                seconds: parts
+                    .iter()
+                    .map(|p| p.load(Ordering::Relaxed) as f64 * 1e-9)
+                    .collect(),
+            })
+            .collect()
+    }
+
+    /// Starts [`Team::parts`] from zero.
+    pub fn reset_parts(&self) {
+        for c in self.total.iter().chain(&self.runs) {
+            c.store(0, Ordering::Relaxed);
+        }
     }
 
     /// Seconds spent in each part of each stage (`out[s][c]`: stage s, part c, which is
@@ -253,12 +296,19 @@ impl Team {
         }
         drop(wait);
         let mut out = Vec::with_capacity(count);
+        if let Some(r) = self.runs.get(stage) {
+            r.fetch_add(1, Ordering::Relaxed);
+        }
         for (c, cell) in job.out.into_iter().enumerate() {
             match cell.into_inner() {
                 Some((Ok(r), ns)) => {
                     let t = self.threads();
-                    if let Some(b) = self.busy.get(stage * t + c).filter(|_| c < t) {
-                        b.fetch_add(ns, Ordering::Relaxed);
+                    if c < t {
+                        for b in [&self.busy, &self.total] {
+                            if let Some(b) = b.get(stage * t + c) {
+                                b.fetch_add(ns, Ordering::Relaxed);
+                            }
+                        }
                     }
                     out.push(r);
                 }
@@ -436,6 +486,47 @@ mod tests {
                 assert!(out[1].2 != me && out[2].2 != me && out[1].2 != out[2].2);
             }
         }
+    }
+
+    #[test]
+    fn each_thread_s_part_times_add_up_until_reset() {
+        let team = Team::new(2).expect("threads");
+        let nap = |ms: u64| thread::sleep(std::time::Duration::from_millis(ms));
+        for _ in 0..3 {
+            team.map(STAGE_PAIRS, vec![2u64, 6], &|_, ms: u64| nap(ms));
+        }
+        // the balancer's times are taken apart from these
+        let mut busy = Vec::new();
+        team.take_busy(&mut busy);
+        let parts = team.parts();
+        assert_eq!(parts.len(), STAGES);
+        assert_eq!(parts[STAGE_PAIRS].runs, 3);
+        let s = &parts[STAGE_PAIRS].seconds;
+        assert_eq!(s.len(), 2);
+        // sleeps are lower bounds; the longer part stays the longer
+        assert!(s[0] >= 0.006 && s[1] >= 0.018 && s[1] > s[0], "{s:?}");
+        assert_eq!(
+            parts[STAGE_FIRST],
+            StageParts {
+                runs: 0,
+                seconds: vec![0.0, 0.0]
+            }
+        );
+        team.reset_parts();
+        assert!(team
+            .parts()
+            .iter()
+            .all(|p| p.runs == 0 && p.seconds.iter().all(|&x| x == 0.0)));
+        // a team of one splits nothing
+        let one = Team::new(1).expect("threads");
+        one.map(STAGE_PAIRS, vec![1, 2], &|_, x: i32| x);
+        assert_eq!(
+            one.parts()[STAGE_PAIRS],
+            StageParts {
+                runs: 0,
+                seconds: vec![0.0]
+            }
+        );
     }
 
     #[test]

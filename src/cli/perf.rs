@@ -41,9 +41,11 @@ impl PerfCmd {
         let paper = config::load(&self.config, &[])?;
         let mut all = Vec::new();
         println!(
-            "| beads | threads | steps | listed pairs | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | pairs, ns per listed pair | walls + sums + kick 2 | kick 1 + drift + check | per-bead stages, ns per bead | other |"
+            "| beads | threads | steps | listed pairs | contacts p-p | contacts p-w | us/step | particle-steps/s | neighbour | pairs | pairs, ns per listed pair | walls + sums + kick 2 | kick 1 + drift + check | per-bead stages, ns per bead | other | threads' parts, µs |"
         );
-        println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!(
+            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+        );
         for &n in &self.beads {
             let cfg = perf::bed_config(&paper, n);
             for &t in &self.threads {
@@ -59,7 +61,7 @@ impl PerfCmd {
                 let per_pair = st(1) * 1e3 / m.pairs_listed.max(1.0);
                 let per_bead = (st(2) + st(3)) * 1e3 / m.beads.max(1) as f64;
                 println!(
-                    "| {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                    "| {} | {} | {} | {:.0} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
                     m.beads,
                     m.threads,
                     m.steps,
@@ -74,7 +76,8 @@ impl PerfCmd {
                     st(2),
                     st(3),
                     per_bead,
-                    st(4)
+                    st(4),
+                    m.parts_cell()
                 );
                 all.push(m);
             }

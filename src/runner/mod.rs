@@ -8,7 +8,7 @@ mod record;
 mod summary;
 
 pub use record::Row;
-pub use summary::Summary;
+pub use summary::{thread_parts, Summary, ThreadParts};
 
 use crate::config::SimConfig;
 use crate::measures::coordination;

@@ -48,6 +48,36 @@ pub struct Summary {
     /// Engine time per pipeline stage, µs per step, over the steps of this process
     /// (a resumed run counts from the resume).
     pub stage_us_per_step: std::collections::BTreeMap<String, f64>,
+    /// For each stage split among the threads (none on one thread): the steps that split
+    /// it and each thread's part, µs per such step, over the steps of this process.
+    /// Equal parts are a balanced split; two parts each near the stage's one-thread time
+    /// are threads slowed by sharing the machine.
+    pub thread_parts: std::collections::BTreeMap<String, ThreadParts>,
+}
+
+/// One stage's parts on the threads (see [`Summary::thread_parts`]).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ThreadParts {
+    pub split_steps: u64,
+    pub us_per_split_step: Vec<f64>,
+}
+
+/// The simulation's split stages, as [`Summary::thread_parts`] reports them.
+pub fn thread_parts(sim: &sim::Simulation) -> std::collections::BTreeMap<String, ThreadParts> {
+    sim.thread_parts()
+        .into_iter()
+        .filter(|(_, p)| p.runs > 0)
+        .map(|(stage, p)| {
+            let n = p.runs as f64;
+            (
+                stage.name().to_string(),
+                ThreadParts {
+                    split_steps: p.runs,
+                    us_per_split_step: p.seconds.iter().map(|s| s * 1e6 / n).collect(),
+                },
+            )
+        })
+        .collect()
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -154,6 +184,7 @@ pub fn summarise(
                 .map(|(name, d)| (name.to_string(), d.as_secs_f64() * 1e6 / n))
                 .collect()
         },
+        thread_parts: thread_parts(&sc.sim),
     }
 }
 
