@@ -165,8 +165,8 @@ impl Team {
     /// [`Team::reset_parts`] (part c is thread c's) and how many times it was split among
     /// the threads; a stage run on one thread adds nothing. What two threads' times say
     /// about the split: equal parts are a balanced stage, and a part that takes nearly
-    /// what one thread takes over all the beads is a thread slowed by sharing the
-    /// machine, not by its share.
+    /// what one thread takes over all the beads is a thread slowed by what the threads
+    /// share, not by its share of the work.
     pub fn parts(&self) -> Vec<StageParts> {
         let t = self.threads();
         self.total

@@ -51,7 +51,7 @@ pub struct Summary {
     /// For each stage split among the threads (none on one thread): the steps that split
     /// it and each thread's part, µs per such step, over the steps of this process.
     /// Equal parts are a balanced split; two parts each near the stage's one-thread time
-    /// are threads slowed by sharing the machine.
+    /// are threads slowed by what they share, not by their share of the work.
     pub thread_parts: std::collections::BTreeMap<String, ThreadParts>,
 }
 
