@@ -186,7 +186,8 @@ fn two(parts: [View<'_>; 2], steps: usize, meet: bool) -> (f64, [Vec<f64>; 2]) {
                 w
             })
         });
-        hs.map(|h| h.join().unwrap_or_default())
+        // a thread that panicked has no times to give: raise its panic, not empty series
+        hs.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
     });
     (t.elapsed().as_secs_f64() * 1e6 / steps as f64, work)
 }
