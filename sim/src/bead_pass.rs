@@ -17,10 +17,15 @@ use crate::material::MaterialTable;
 use crate::particles::Particles;
 use crate::soa::{Vec3s, Vec3sMut, Vec3sRef};
 use crate::team::Team;
+use crate::wall::saw_lanes::floor_hits_widest;
 use crate::wall::{Shape, Wall, WallHit};
 use crate::wall_list::{Hits, SawList};
 use crate::world::Sink;
 use crate::Vec3;
+
+/// Beads whose floor hits are found in one call (their hits stay in the first-level
+/// cache until their contacts are taken).
+const FLOOR_BATCH: usize = 64;
 
 /// What the pass reads besides the beads.
 pub struct BeadInputs<'a, K> {
@@ -55,6 +60,8 @@ pub struct ChunkScratch {
     data: Vec<History>,
     old: WallHistory,
     hits: Vec<WallHit>,
+    /// The floor's hits of a batch of beads, with their beads.
+    floor: Vec<(u32, WallHit)>,
     block: Option<Box<Block>>,
     /// This step's tests of the listed sawtooth segments, one per list.
     saw: Vec<Hits>,
@@ -474,10 +481,12 @@ fn chunk<K: Kernel>(
         keys,
         data,
         hits,
+        floor,
         block,
         saw,
         ..
     } = sc;
+    let isa = crate::contact::isa::Isa::detected();
     keys.clear();
     data.clear();
     let block = block.get_or_insert_with(|| Block::new(old_walls.stride));
@@ -525,14 +534,14 @@ fn chunk<K: Kernel>(
                     }
                 }
             }
-            // the floor's own arm: its query is called directly in the loop, the match of
-            // `Shape::hits` left out of it
+            // the floor's own arm: its queries four segments at a time, a batch of beads
+            // at a time (`saw_lanes`), the match of `Shape::hits` left out
             Shape::Sawtooth(st) => {
-                for &k in beads {
-                    let i = k as usize;
-                    hits.clear();
-                    st.hits(bpos.get(i) - disp, b.radius[i], hits);
-                    for hit in hits.iter() {
+                for part in beads.chunks(FLOOR_BATCH) {
+                    floor.clear();
+                    floor_hits_widest(isa, st, part, bpos, disp, b.radius, floor);
+                    for (k, hit) in floor.iter() {
+                        let i = *k as usize;
                         wall_contact(inp, b, &env, &mut cursor, i, hit, &mut out, &mut m);
                     }
                 }

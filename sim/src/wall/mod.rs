@@ -8,6 +8,7 @@
 
 pub mod mesh;
 pub mod plane;
+pub(crate) mod saw_lanes;
 pub mod sawtooth;
 pub mod trough;
 

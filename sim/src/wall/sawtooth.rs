@@ -9,6 +9,7 @@
 //! wedge, so no contact is ever counted twice. Valleys are concave: a sphere there
 //! touches both faces, as it should.
 
+use super::saw_lanes::Window;
 use super::WallHit;
 use crate::error::SimError;
 use crate::Vec3;
@@ -25,6 +26,8 @@ pub struct Sawtooth {
     vertices: Vec<(f64, f64)>,
     /// Per segment: unit direction (dx, dz), outward normal (nx, nz), length.
     segs: Vec<Segment>,
+    /// The segments again, four at a time from each tooth on ([`super::saw_lanes`]).
+    windows: Vec<Window>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,7 +143,9 @@ impl Sawtooth {
                 segs[s].next_dz = n.dz;
             }
         }
+        let tests: Vec<SegmentTest> = (0..segs.len()).map(|s| test_of(s, &segs[s])).collect();
         Ok(Sawtooth {
+            windows: super::saw_lanes::windows(&tests),
             segs,
             height: h,
             rise,
@@ -187,24 +192,12 @@ impl Sawtooth {
 
     /// What the query tests of segment `s` (see [`Sawtooth::hits`]).
     pub(crate) fn segment(&self, s: usize) -> SegmentTest {
-        let g = &self.segs[s];
-        SegmentTest {
-            tooth: (s / 2) as f64,
-            x0: g.x0,
-            z0: g.z0,
-            dx: g.dx,
-            dz: g.dz,
-            nx: g.nx,
-            nz: g.nz,
-            len: g.len,
-            vx: g.vx,
-            vz: g.vz,
-            convex_end: g.convex_end,
-            next_x0: g.next_x0,
-            next_z0: g.next_z0,
-            next_dx: g.next_dx,
-            next_dz: g.next_dz,
-        }
+        test_of(s, &self.segs[s])
+    }
+
+    /// The segments four at a time, one window per tooth ([`super::saw_lanes`]).
+    pub(crate) fn windows(&self) -> &[Window] {
+        &self.windows
     }
 
     /// What the query's first tests read: (height, length, 1 / period, widening).
@@ -304,6 +297,27 @@ impl Sawtooth {
                 }
             }
         }
+    }
+}
+
+/// What the query tests of segment `s`, `g`.
+fn test_of(s: usize, g: &Segment) -> SegmentTest {
+    SegmentTest {
+        tooth: (s / 2) as f64,
+        x0: g.x0,
+        z0: g.z0,
+        dx: g.dx,
+        dz: g.dz,
+        nx: g.nx,
+        nz: g.nz,
+        len: g.len,
+        vx: g.vx,
+        vz: g.vz,
+        convex_end: g.convex_end,
+        next_x0: g.next_x0,
+        next_z0: g.next_z0,
+        next_dx: g.next_dx,
+        next_dz: g.next_dz,
     }
 }
 
