@@ -23,8 +23,7 @@ use crate::wall_list::{Hits, SawList};
 use crate::world::Sink;
 use crate::Vec3;
 
-/// Beads whose floor hits are found in one call (their hits stay in the first-level
-/// cache until their contacts are taken).
+/// Beads whose floor hits are found in one call (the hits still in L1 when taken).
 const FLOOR_BATCH: usize = 64;
 
 /// What the pass reads besides the beads.
