@@ -46,22 +46,10 @@ pub(crate) struct Window {
 
 /// One window per tooth, and one for the part after the last tooth.
 pub(crate) fn windows(segs: &[SegmentTest]) -> Vec<Window> {
+    // past the last segment: one that never starts
     let empty = SegmentTest {
-        tooth: 0.0,
         x0: f64::INFINITY,
-        z0: 0.0,
-        dx: 0.0,
-        dz: 0.0,
-        nx: 0.0,
-        nz: 0.0,
-        len: 0.0,
-        vx: 0.0,
-        vz: 0.0,
-        convex_end: false,
-        next_x0: 0.0,
-        next_z0: 0.0,
-        next_dx: 0.0,
-        next_dz: 0.0,
+        ..SegmentTest::default()
     };
     let seg = |s: usize| segs.get(s).copied().unwrap_or(empty);
     (0..segs.len().div_ceil(2) + 1)

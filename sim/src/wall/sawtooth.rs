@@ -53,7 +53,7 @@ struct Segment {
 
 /// One segment as [`Sawtooth::hits`] tests it (fields of the segment record), with the
 /// tooth it belongs to, for tests run elsewhere ([`crate::wall_list`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct SegmentTest {
     pub tooth: f64,
     pub x0: f64,
