@@ -4,9 +4,9 @@
 //! lanes without a branch (one AVX2 vector where the CPU has it), and only the hits are
 //! read out. The same tests as [`Sawtooth::hits`], the same operations in the same order
 //! on each segment, so the same hits to the bit (tested against it at every vector
-//! width). A query whose candidates do not fit in four segments (a sphere wider than a
-//! tooth can be; the paper's beads, half a tooth wide, always fit) is handed to that
-//! loop.
+//! width). A query whose candidates do not fit in four segments (possible only for a
+//! sphere at least a tooth's period wide; the paper's beads are half a period wide) is
+//! handed to that loop.
 //!
 //! Why: the loop tests one segment at a time, with branches that depend on where the
 //! bead sits on its tooth; in the paper's fill a second query per bead cost 10-12 % of a
