@@ -79,7 +79,7 @@ pub(crate) fn windows(segs: &[SegmentTest]) -> Vec<Window> {
 
 /// What a window's test found: bit c of `face` (`vertex`) set where segment c's face
 /// (its end vertex) is touched, and what the hit needs of each lane.
-struct Found {
+struct Touched {
     face: u32,
     vertex: u32,
     d: [f64; LANES],
@@ -139,7 +139,7 @@ fn floor_hits(
     disp: Vec3,
     radius: &[f64],
     out: &mut Vec<(u32, WallHit)>,
-    test: impl Fn(&Window, f64, f64, f64, f64) -> Found,
+    test: impl Fn(&Window, f64, f64, f64, f64) -> Touched,
 ) {
     let (height, length, inv_period, widen) = st.query_bounds();
     let wins = st.windows();
@@ -172,8 +172,8 @@ fn floor_hits(
 /// branch: for a sphere at (`px`, `pz`) of radius `r` whose candidates end at `x_hi`.
 #[inline(always)]
 #[allow(clippy::neg_cmp_op_on_partial_ord)] // the negation is the point: NaN starts
-fn test_window(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> Found {
-    let mut f = Found {
+fn test_window(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> Touched {
+    let mut f = Touched {
         face: 0,
         vertex: 0,
         d: [0.0; LANES],
@@ -205,7 +205,7 @@ fn test_window(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> Found {
 #[target_feature(enable = "avx2")]
 #[allow(unsafe_code)]
 #[inline]
-unsafe fn test_window_avx2(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> Found {
+unsafe fn test_window_avx2(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> Touched {
     use std::arch::x86_64::*;
     // SAFETY: each array holds LANES = 4 f64, what one unaligned load or store moves
     let ld = |a: &[f64; LANES]| unsafe { _mm256_loadu_pd(a.as_ptr()) };
@@ -246,7 +246,7 @@ unsafe fn test_window_avx2(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> F
         _mm256_cmp_pd::<_CMP_GT_OQ>(dist2, zero),
     );
     let vertex = _mm256_and_pd(_mm256_and_pd(started, _mm256_andnot_pd(inside, tip)), close);
-    let mut f = Found {
+    let mut f = Touched {
         face: _mm256_movemask_pd(face) as u32,
         vertex: _mm256_movemask_pd(vertex) as u32,
         d: [0.0; LANES],
@@ -266,7 +266,7 @@ unsafe fn test_window_avx2(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> F
 
 /// The hits a window's test found, in increasing segment (the first is `s0`).
 #[inline(always)]
-fn push_hits(w: &Window, f: &Found, s0: usize, r: f64, bead: u32, out: &mut Vec<(u32, WallHit)>) {
+fn push_hits(w: &Window, f: &Touched, s0: usize, r: f64, bead: u32, out: &mut Vec<(u32, WallHit)>) {
     let mut any = f.face | f.vertex;
     while any != 0 {
         let c = any.trailing_zeros() as usize;
