@@ -27,6 +27,7 @@ fn run_toml() -> RunToml {
         trough: r.trough,
         fill: r.fill,
         silo: r.silo,
+        sensor: None,
     }
 }
 

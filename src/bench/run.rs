@@ -100,6 +100,7 @@ fn run_toml(recipe: &Recipe, sp: &Setpoint, id: &str) -> RunToml {
         trough: recipe.trough.clone(),
         fill: recipe.fill.clone(),
         silo: recipe.silo.clone(),
+        sensor: None,
     }
 }
 
