@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use sim::contact::{ModelSpec, PartParams};
 use sim::insertion::InsertionSpec;
 use sim::material::{Material, PairCoefficients};
-use sim::motion::{Harmonic, HarmonicTerm};
+use sim::motion::{Harmonic, HarmonicTerm, Tabulated, WallMotion};
 use sim::timestep::TimeStep;
 use sim::wall::Trough;
 use sim::world::Sink;
@@ -145,17 +145,8 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
     b.gravity(gravity);
 
     let start = c.time.generation_s;
-    let drive = Harmonic::new(
-        start,
-        vec![HarmonicTerm {
-            axis: Vec3::x(),
-            amplitude: c.drive.amplitude_mm * MM,
-            frequency: c.drive.frequency_hz,
-            phase: c.drive.phase_deg.to_radians(),
-        }],
-    )
-    .context("drive")?;
-    let body = b.body("trough", Box::new(drive));
+    let drive = drive_motion(c, start)?;
+    let body = b.body("trough", drive);
     let trough = trough_of(c);
     match &c.trough.mesh_stl {
         None => {
@@ -193,4 +184,27 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
     });
     b.threads(c.run.threads);
     Ok((b, glass))
+}
+
+/// The trough's motion from the drive's start: the commanded sine, or the motion file
+/// (the twin's reconstruction of a measured motion) when the config names one.
+fn drive_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
+    if let Some(path) = &c.drive.motion_csv {
+        let nodes = crate::twin::motion_file::read(std::path::Path::new(path))
+            .with_context(|| format!("drive.motion_csv = {path}"))?;
+        let m = Tabulated::new(Vec3::x(), start, nodes.t, nodes.x, nodes.v, path)
+            .with_context(|| format!("drive.motion_csv = {path}"))?;
+        return Ok(Box::new(m));
+    }
+    let drive = Harmonic::new(
+        start,
+        vec![HarmonicTerm {
+            axis: Vec3::x(),
+            amplitude: c.drive.amplitude_mm * MM,
+            frequency: c.drive.frequency_hz,
+            phase: c.drive.phase_deg.to_radians(),
+        }],
+    )
+    .context("drive")?;
+    Ok(Box::new(drive))
 }

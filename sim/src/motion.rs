@@ -1,7 +1,8 @@
 //! Wall motion: one interface for rigid translations of a wall body, with harmonic
-//! drives (A sin(2 pi f t + phi) along any axis, and sums of such terms) and sampled
+//! drives (A sin(2 pi f t + phi) along any axis, and sums of such terms), sampled
 //! series (measured displacement samples turned into smooth position and velocity, fed
-//! by the live twin).
+//! by the live twin) and tabulated series (position and velocity given at each node,
+//! as the twin's reconstruction of a measured motion writes them).
 
 use crate::error::SimError;
 use crate::Vec3;
@@ -239,22 +240,131 @@ impl Sampled {
         let h = t1 - t0;
         let (x0, v0) = self.smoothed(k);
         let (x1, v1) = self.smoothed(k + 1);
-        let s = (tau - t0) / h;
-        let (s2, s3) = (s * s, s * s * s);
-        let pos = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
-            + (s3 - 2.0 * s2 + s) * h * v0
-            + (-2.0 * s3 + 3.0 * s2) * x1
-            + (s3 - s2) * h * v1;
-        let vel = ((6.0 * s2 - 6.0 * s) * x0
-            + (3.0 * s2 - 4.0 * s + 1.0) * h * v0
-            + (-6.0 * s2 + 6.0 * s) * x1
-            + (3.0 * s2 - 2.0 * s) * h * v1)
-            / h;
-        (pos, vel)
+        hermite((tau - t0) / h, h, x0, v0, x1, v1)
     }
 }
 
 impl WallMotion for Sampled {
+    fn displacement(&self, t: f64) -> Vec3 {
+        self.axis * self.eval(t).0
+    }
+    fn velocity(&self, t: f64) -> Vec3 {
+        self.axis * self.eval(t).1
+    }
+}
+
+/// A motion given as position and velocity at increasing nodes (t_k, x_k, v_k) along an
+/// axis, joined by cubic Hermite pieces: the position is C1 and matches both the given
+/// values and slopes at every node, so a reconstruction that already knows the velocity
+/// (the twin's fit of the measured motion) loses nothing to finite differences. Node
+/// times are relative to `start`; before the first node the wall rests at x_0, after the
+/// last it rests at x_last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tabulated {
+    pub axis: Vec3,
+    pub start: f64,
+    t: Vec<f64>,
+    x: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl Tabulated {
+    /// `field` names the input in errors (e.g. the file the nodes came from).
+    pub fn new(
+        axis: Vec3,
+        start: f64,
+        t: Vec<f64>,
+        x: Vec<f64>,
+        v: Vec<f64>,
+        field: &str,
+    ) -> Result<Self, SimError> {
+        let n = axis.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return Err(SimError::invalid(
+                format!("{field}: axis"),
+                "must be a non-zero vector",
+            ));
+        }
+        if t.len() != x.len() || t.len() != v.len() {
+            return Err(SimError::invalid(
+                field,
+                format!(
+                    "{} times, {} positions and {} velocities: one of each per node",
+                    t.len(),
+                    x.len(),
+                    v.len()
+                ),
+            ));
+        }
+        if t.len() < 2 {
+            return Err(SimError::invalid(field, "needs at least two nodes"));
+        }
+        for k in 0..t.len() {
+            if !(t[k].is_finite() && x[k].is_finite() && v[k].is_finite()) {
+                return Err(SimError::invalid(
+                    format!("{field}: node {k}"),
+                    "is not finite",
+                ));
+            }
+            if k > 0 && t[k] <= t[k - 1] {
+                return Err(SimError::invalid(
+                    format!("{field}: node {k}"),
+                    format!(
+                        "time {} s does not increase (previous {} s)",
+                        t[k],
+                        t[k - 1]
+                    ),
+                ));
+            }
+        }
+        Ok(Tabulated {
+            axis: axis / n,
+            start,
+            t,
+            x,
+            v,
+        })
+    }
+
+    /// Position and velocity along the axis at time t (absolute).
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        let n = self.t.len();
+        let tau = t - self.start;
+        if tau <= self.t[0] {
+            return (self.x[0], 0.0);
+        }
+        if tau >= self.t[n - 1] {
+            return (self.x[n - 1], 0.0);
+        }
+        let k = self.t.partition_point(|&s| s <= tau) - 1;
+        let h = self.t[k + 1] - self.t[k];
+        let s = (tau - self.t[k]) / h;
+        hermite(s, h, self.x[k], self.v[k], self.x[k + 1], self.v[k + 1])
+    }
+
+    /// Node times relative to `start`: the span the table covers.
+    pub fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+}
+
+/// The cubic Hermite piece through (x0, v0) at s = 0 and (x1, v1) at s = 1 over an
+/// interval of length h: position and its time derivative at s.
+fn hermite(s: f64, h: f64, x0: f64, v0: f64, x1: f64, v1: f64) -> (f64, f64) {
+    let (s2, s3) = (s * s, s * s * s);
+    let pos = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+        + (s3 - 2.0 * s2 + s) * h * v0
+        + (-2.0 * s3 + 3.0 * s2) * x1
+        + (s3 - s2) * h * v1;
+    let vel = ((6.0 * s2 - 6.0 * s) * x0
+        + (3.0 * s2 - 4.0 * s + 1.0) * h * v0
+        + (-6.0 * s2 + 6.0 * s) * x1
+        + (3.0 * s2 - 2.0 * s) * h * v1)
+        / h;
+    (pos, vel)
+}
+
+impl WallMotion for Tabulated {
     fn displacement(&self, t: f64) -> Vec3 {
         self.axis * self.eval(t).0
     }
@@ -307,5 +417,48 @@ mod tests {
         s.push(1.0, 0.0).expect("first");
         let err = s.push(1.0, 0.0).expect_err("not increasing");
         assert!(err.to_string().contains("sample 1"), "{err}");
+    }
+
+    #[test]
+    fn tabulated_matches_its_nodes_and_interpolates_a_sine() {
+        // Nodes every 0.1 ms of the lab drive with exact slopes: the Hermite pieces are
+        // 4th-order accurate (h^4 A w^4 / 384 = 2.5e-9 A here), so between nodes the
+        // position is within 1e-8 of A and the velocity within 1e-6 of A w.
+        let (a, w) = (0.3e-3, 2.0 * PI * 50.0);
+        let t: Vec<f64> = (0..2001).map(|k| k as f64 * 1e-4).collect();
+        let x: Vec<f64> = t.iter().map(|t| a * (w * t).sin()).collect();
+        let v: Vec<f64> = t.iter().map(|t| a * w * (w * t).cos()).collect();
+        let m = Tabulated::new(Vec3::x(), 1.0, t, x, v, "motion").expect("valid");
+        assert_eq!(m.displacement(0.5), Vec3::zeros());
+        assert_eq!(m.velocity(0.5), Vec3::zeros());
+        assert!((m.velocity(1.0 + 1e-4).x - a * w * (w * 1e-4).cos()).abs() < 1e-15);
+        let (mut wx, mut wv): (f64, f64) = (0.0, 0.0);
+        for k in 0..1000 {
+            let tau = 0.01 + k as f64 * 1.37e-4;
+            let (p, q) = m.eval(1.0 + tau);
+            wx = wx.max((p - a * (w * tau).sin()).abs());
+            wv = wv.max((q - a * w * (w * tau).cos()).abs());
+        }
+        assert!(wx < 1e-8 * a, "{wx}");
+        assert!(wv < 1e-6 * a * w, "{wv}");
+        // after the last node the wall rests where it ended
+        let (p, q) = m.eval(1.0 + 0.3);
+        assert_eq!(q, 0.0);
+        assert!((p - a * (w * 0.2).sin()).abs() < 1e-18);
+    }
+
+    #[test]
+    fn tabulated_refuses_bad_nodes_by_name() {
+        let ok = || (vec![0.0, 1.0], vec![0.0, 0.0], vec![0.0, 0.0]);
+        let (t, x, _) = ok();
+        let err = Tabulated::new(Vec3::x(), 0.0, t, x, vec![0.0], "m.csv").expect_err("len");
+        assert!(err.to_string().contains("m.csv"), "{err}");
+        let (_, x, v) = ok();
+        let err = Tabulated::new(Vec3::x(), 0.0, vec![0.0, 0.0], x, v, "m.csv").expect_err("time");
+        assert!(err.to_string().contains("node 1"), "{err}");
+        let (t, _, v) = ok();
+        let err =
+            Tabulated::new(Vec3::x(), 0.0, t, vec![0.0, f64::NAN], v, "m.csv").expect_err("nan");
+        assert!(err.to_string().contains("node 1"), "{err}");
     }
 }

@@ -196,6 +196,13 @@ pub struct DriveSection {
     pub frequency_hz: f64,
     #[serde(default)]
     pub phase_deg: f64,
+    /// The trough's motion along its axis from a file instead of the sine: a CSV
+    /// `t_s,x_mm,v_mm_s` of time from the drive's start, position and velocity (the
+    /// twin's reconstruction of a measured motion writes it). `amplitude_mm` and
+    /// `frequency_hz` then only describe the commanded drive. Relative paths are taken
+    /// from the working directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion_csv: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
