@@ -11,6 +11,8 @@ pub mod geometry;
 pub mod measures;
 pub mod output;
 pub mod perf;
+pub mod plant;
+pub mod plot;
 pub mod record;
 pub mod runner;
 pub mod safety;

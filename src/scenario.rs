@@ -16,6 +16,9 @@ use sim::{Simulation, SimulationBuilder, Vec3};
 const MM: f64 = 1e-3;
 /// Standard gravity (m/s^2), as the peer inputs use.
 pub const G: f64 = 9.81;
+/// How far below the tooth valleys a bead's centre must be to count as fallen off the
+/// open end (m): the peer's simulation box ends 2 mm below them.
+pub const FALL_DEPTH: f64 = 2e-3;
 
 /// A built case and what the runner needs to know about it.
 #[derive(Debug)]
@@ -27,8 +30,12 @@ pub struct Scenario {
     pub end_time: f64,
     pub n_total: usize,
     pub bead_diameter: f64,
-    /// Index of the discharge sink.
+    /// Index of the discharge sink (past the open end).
     pub discharge_sink: usize,
+    /// Index of the sink below the floor: a bead that rolled off the open end too slowly
+    /// to clear the edge falls there, and the inclined gravity would carry it back under
+    /// the trough for ever; it is discharged too (as the peer code's box loses it).
+    pub fall_sink: usize,
     pub gravity: Vec3,
 }
 
@@ -42,7 +49,16 @@ fn optional(name: &str) -> Option<String> {
     (name != "none").then(|| name.to_string())
 }
 
+impl Scenario {
+    /// Beads discharged so far: past the open end, or fallen off it.
+    pub fn discharged(&self) -> usize {
+        let w = self.sim.world();
+        w.removed_by(self.discharge_sink) + w.removed_by(self.fall_sink)
+    }
+}
+
 /// Builds the simulation of a validated config.
+
 pub fn build(c: &SimConfig) -> Result<Scenario> {
     let (mut b, glass) = builder(c)?;
     let d = c.particles.diameter_mm * MM;
@@ -95,6 +111,7 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
         n_total,
         bead_diameter: c.particles.diameter_mm * MM,
         discharge_sink: 0,
+        fall_sink: 1,
         gravity: inclined_gravity(c.trough.inclination_deg),
     })
 }
@@ -176,6 +193,15 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
         axis: Vec3::x(),
         beyond: trough.length,
     });
+    // Centres more than FALL_DEPTH below the valleys: the trough is closed but at its
+    // open end, so a bead there has left through it.
+    b.sink(Sink {
+        name: "fell off the end".into(),
+        body,
+        axis: -Vec3::z(),
+        beyond: FALL_DEPTH - 0.5 * c.particles.diameter_mm * MM,
+    });
+
 
     b.time_step(match (c.time.dt_s, c.time.rayleigh_fraction) {
         (Some(dt), _) => TimeStep::Fixed(dt),

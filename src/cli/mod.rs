@@ -5,6 +5,8 @@ pub mod compare;
 pub mod devices;
 pub mod perf;
 pub mod sim;
+pub mod synth;
+pub mod twin;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +30,10 @@ pub enum Command {
     Devices(devices::DevicesArgs),
     /// Bench runs and run records.
     Bench(bench::BenchArgs),
+    /// Replay run records through the DEM twin: predicted against measured heap and R_c.
+    Twin(twin::TwinCmd),
+    /// Write a synthetic campaign of run records from a DEM truth model and sensor models.
+    Synth(synth::SynthCmd),
 }
 
 impl Cli {
@@ -39,6 +45,8 @@ impl Cli {
             Command::Compare(c) => c.run(),
             Command::Devices(a) => a.run(),
             Command::Bench(a) => a.run(),
+            Command::Twin(c) => c.run(),
+            Command::Synth(c) => c.run(),
         }
     }
 }

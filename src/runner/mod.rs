@@ -194,7 +194,7 @@ fn drive(
             bar.set_message(format!(
                 "t = {t:.3} / {total:.3} s  real-time factor {:.4}  out {}",
                 t / wall.max(1e-9),
-                sc.sim.world().removed_by(sc.discharge_sink)
+                sc.discharged()
             ));
         }
         if let (Some(next), Some(e)) = (next_checkpoint, opts.checkpoint_every_s) {

@@ -126,7 +126,7 @@ impl Recorder {
             }
         }
         let n = p.len().max(1) as f64;
-        let discharged = w.removed_by(sc.discharge_sink);
+        let discharged = sc.discharged();
         let (pp, pw) = sc.sim.contact_counts();
         let row = Row {
             t_s,

@@ -155,7 +155,7 @@ pub fn summarise(
         name: cfg.run.name.clone(),
         interrupted,
         n_total: sc.n_total,
-        discharged_final: w.removed_by(sc.discharge_sink),
+        discharged_final: sc.discharged(),
         rc_per_s,
         rc_fit,
         rc_note,

@@ -3,6 +3,13 @@
 //! the heap height in the record's own silo, and prediction and measurement are compared
 //! with the uncertainty of both.
 
+pub mod case;
+pub mod compare;
+pub mod curve;
 pub mod model;
 pub mod motion_file;
+mod plot;
+pub mod replay;
+pub mod report;
+pub mod runs;
 pub mod wall_motion;

@@ -72,6 +72,45 @@ pub struct TwinSettings {
     pub seed: u64,
     #[serde(default = "default_seeds")]
     pub seeds: usize,
+    /// What the seed-to-seed spread of each measure is known to be, before the seeds at
+    /// hand say (see `twin::compare`).
+    #[serde(default)]
+    pub spread_prior: SpreadPriorSection,
+}
+
+/// A prior for the seed-to-seed spread of the twin's measures, measured once on an
+/// ensemble of many seeds (docs/VALIDATION.md says how), and its weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpreadPriorSection {
+    /// Standard deviation of R_c over seeds, relative to R_c.
+    pub rc_relative: f64,
+    /// Of the start-up delay and the tail time (s).
+    pub startup_s: f64,
+    pub t90_s: f64,
+    /// Of the final height, relative to it.
+    pub final_height_relative: f64,
+    /// Of one packing's rms heap difference from an ensemble mean (mm).
+    pub rmse_mm: f64,
+    /// The fill it was measured on: relative spreads scale as 1 / sqrt(beads).
+    pub measured_on_beads: f64,
+    /// Its weight, in degrees of freedom (0: seeds alone).
+    pub dof: f64,
+}
+
+impl Default for SpreadPriorSection {
+    /// None: the seeds alone.
+    fn default() -> Self {
+        SpreadPriorSection {
+            rc_relative: 0.0,
+            startup_s: 0.0,
+            t90_s: 0.0,
+            final_height_relative: 0.0,
+            rmse_mm: 0.0,
+            measured_on_beads: 1.0,
+            dof: 0.0,
+        }
+    }
 }
 
 fn default_name() -> String {
@@ -119,20 +158,22 @@ impl Default for TwinSettings {
             record_every_s: default_record(),
             seed: default_seed(),
             seeds: default_seeds(),
+            spread_prior: SpreadPriorSection::default(),
         }
     }
 }
 
 impl TwinSettings {
     /// The k-th seed of the ensemble (splitmix64 of the base seed and k), so that
-    /// ensembles of different sizes share their first members.
+    /// ensembles of different sizes share their first members. Kept to 63 bits: a
+    /// config's seed is a TOML integer.
     pub fn seed_k(&self, k: usize) -> u64 {
         let mut z = self
             .seed
             .wrapping_add((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        (z ^ (z >> 31)) >> 1
     }
 }
 
@@ -190,6 +231,26 @@ impl ModelFile {
         if t.seeds == 0 {
             bail!("twin.seeds = 0: the ensemble needs at least one seed");
         }
+        let p = &t.spread_prior;
+        let spreads = [
+            ("twin.spread_prior.rc_relative", p.rc_relative),
+            ("twin.spread_prior.startup_s", p.startup_s),
+            ("twin.spread_prior.t90_s", p.t90_s),
+            ("twin.spread_prior.final_height_relative", p.final_height_relative),
+            ("twin.spread_prior.rmse_mm", p.rmse_mm),
+            ("twin.spread_prior.dof", p.dof),
+        ];
+        for (field, v) in spreads {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("{field} = {v}: must be zero or positive");
+            }
+        }
+        if !(p.measured_on_beads.is_finite() && p.measured_on_beads > 0.0) {
+            bail!(
+                "twin.spread_prior.measured_on_beads = {}: must be a positive number",
+                p.measured_on_beads
+            );
+        }
         Ok(())
     }
 }
@@ -236,5 +297,8 @@ mod tests {
         let b: Vec<u64> = (0..5).map(|k| t.seed_k(k)).collect();
         assert_eq!(a[..], b[..3]);
         assert!(a[0] != a[1] && a[1] != a[2]);
+        assert!(b.iter().all(|&s| s <= i64::MAX as u64));
+
+        assert!(b.iter().all(|&s| s <= i64::MAX as u64));
     }
 }
