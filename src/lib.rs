@@ -15,3 +15,4 @@ pub mod record;
 pub mod runner;
 pub mod safety;
 pub mod scenario;
+pub mod sweep;

@@ -5,6 +5,7 @@ pub mod compare;
 pub mod devices;
 pub mod perf;
 pub mod sim;
+pub mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +29,8 @@ pub enum Command {
     Devices(devices::DevicesArgs),
     /// Bench runs and run records.
     Bench(bench::BenchArgs),
+    /// Many runs at once: a study spec on every core or on Slurm, cached and resumable.
+    Sweep(sweep::SweepCmd),
 }
 
 impl Cli {
@@ -39,6 +42,7 @@ impl Cli {
             Command::Compare(c) => c.run(),
             Command::Devices(a) => a.run(),
             Command::Bench(a) => a.run(),
+            Command::Sweep(c) => c.run(),
         }
     }
 }

@@ -5,10 +5,12 @@
 //! Command-line overrides (`--set drive.amplitude_mm=0.25`) are applied to the TOML tree
 //! before parsing, so they are validated exactly like the file.
 
+mod inputs;
 mod overrides;
 mod schema;
 mod validate;
 
+pub use inputs::{input_files, InputFile};
 pub use overrides::apply_override;
 pub use schema::*;
 pub use validate::validate;
