@@ -155,7 +155,7 @@ impl SweepCmd {
             None
         };
         if let (Some(s), true) = (&slurm_opts, self.dry_run) {
-            let plan = slurm::plan(points, &opts, &engine)?;
+            let plan = slurm::plan(points, &opts, &engine, true)?;
             if plan.to_run.is_empty() {
                 println!(
                     "# all {} points are in the cache: nothing to submit",
@@ -193,7 +193,7 @@ impl SweepCmd {
                 stop: stop_flag()?,
                 ..opts
             };
-            let plan = slurm::plan(points, &opts, &engine)?;
+            let plan = slurm::plan(points, &opts, &engine, false)?;
             eprintln!(
                 "{}: {n} points, {} cached, {} to submit",
                 study.name,

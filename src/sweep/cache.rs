@@ -36,7 +36,7 @@ pub enum CacheError {
         found: String,
         expected: String,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: PathBuf,
         source: std::io::Error,

@@ -27,7 +27,7 @@ pub const LAYOUT: u32 = 1;
 /// Why a key could not be made.
 #[derive(Debug, Error)]
 pub enum KeyError {
-    #[error("{field}: cannot read input file {path}: {source}")]
+    #[error("{field}: cannot read input file {path}")]
     Input {
         field: &'static str,
         path: PathBuf,

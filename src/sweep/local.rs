@@ -288,3 +288,24 @@ fn run_in_cache(
     let _ = cache.set_timing(&job.content, wall);
     Ok((PointStatus::Ran, Some(wall)))
 }
+
+/// The order [`run_points_with`] would start these configs in, as input positions.
+#[cfg(test)]
+pub(crate) fn order_for_test(cache: &Cache, configs: &[SimConfig]) -> Vec<usize> {
+    let mut jobs: Vec<Job> = configs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let content = content_key(c).unwrap_or_default();
+            Job {
+                id: i.to_string(),
+                key: String::new(),
+                estimate: cache.timing(&content).unwrap_or(f64::NAN),
+                content,
+                config: c.clone(),
+            }
+        })
+        .collect();
+    order_longest_first(&mut jobs);
+    jobs.iter().filter_map(|j| j.id.parse().ok()).collect()
+}

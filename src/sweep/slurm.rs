@@ -101,14 +101,29 @@ pub struct Plan {
     ids: Vec<String>,
 }
 
-/// Keys the points and looks them up in the cache (creating it).
-pub fn plan(points: Vec<Point>, opts: &SweepOptions, engine: &EngineVersion) -> Result<Plan> {
+/// Keys the points and looks them up in the cache (creating it, unless `dry`: then
+/// nothing is written).
+pub fn plan(
+    points: Vec<Point>,
+    opts: &SweepOptions,
+    engine: &EngineVersion,
+    dry: bool,
+) -> Result<Plan> {
     check_ids(points.iter().map(|p| p.id.as_str()))?;
-    let cache = Cache::open(&opts.cache_dir, engine)
-        .with_context(|| format!("sweep cache {}", opts.cache_dir.display()))?;
-    let cache_dir = std::fs::canonicalize(&opts.cache_dir)
-        .with_context(|| format!("sweep cache {}", opts.cache_dir.display()))?;
-    let points_dir = cache.engine_dir().join("points");
+    let cache = if dry {
+        Cache::peek(&opts.cache_dir, engine)
+    } else {
+        Cache::open(&opts.cache_dir, engine).map(Some)
+    }
+    .with_context(|| format!("sweep cache {}", opts.cache_dir.display()))?;
+    let cache_dir = if opts.cache_dir.is_absolute() {
+        opts.cache_dir.clone()
+    } else {
+        std::env::current_dir()
+            .context("the current folder")?
+            .join(&opts.cache_dir)
+    };
+    let points_dir = cache_dir.join(engine.id()).join("points");
     let mut known = Vec::new();
     let mut to_run = Vec::new();
     let mut mpoints: Vec<ManifestPoint> = Vec::new();
@@ -129,7 +144,7 @@ pub fn plan(points: Vec<Point>, opts: &SweepOptions, engine: &EngineVersion) -> 
                 status: PointStatus::Failed(format!("point {}: {e:#}", p.id)),
                 wall_s: None,
             })),
-            Ok((key, config_toml)) => match cache.lookup(&key) {
+            Ok((key, config_toml)) => match cache.as_ref().and_then(|c| c.lookup(&key)) {
                 Some((dir, rec)) => known.push(Some(PointResult {
                     id: p.id,
                     key,
@@ -390,7 +405,7 @@ pub fn run_points_slurm(
     slurm: &SlurmOptions,
 ) -> Result<Vec<PointResult>> {
     let engine = EngineVersion::current();
-    let plan = plan(points, opts, &engine)?;
+    let plan = plan(points, opts, &engine, false)?;
     let cache = Cache::open(&opts.cache_dir, &engine)?;
     if plan.to_run.is_empty() {
         return Ok(collect(&plan, Path::new(""), &cache));

@@ -323,7 +323,7 @@ impl Study {
                     id: p.id.clone(),
                     config,
                 }),
-                Err(e) => refused.push(format!("point {}: {e:#}", p.id)),
+                Err(e) => refused.push(format!("point {} ({}): {e:#}", p.id, p.sets.join(" "))),
             }
         }
         if !refused.is_empty() {
