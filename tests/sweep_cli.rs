@@ -143,7 +143,7 @@ fn ctrl_c_keeps_finished_points_and_the_same_command_resumes() {
          [[point]]\nid = \"c\"\nset = { time.vibration_s = 0.4, run.seed = 3 }\n",
     );
     let (out, cache) = (tmp.path().join("out"), tmp.path().join("cache"));
-    let mut child = vt()
+    let child = vt()
         .arg("sweep")
         .arg(&s)
         .arg("--out")
