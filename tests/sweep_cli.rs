@@ -92,7 +92,12 @@ fn a_study_runs_then_comes_from_the_cache() {
         text(&o)
     );
     // the dry run names what is cached and writes nothing new
-    let o = sweep(&s2, &out, &cache, &["--dry-run", "--set", "drive.frequency_hz=40"]);
+    let o = sweep(
+        &s2,
+        &out,
+        &cache,
+        &["--dry-run", "--set", "drive.frequency_hz=40"],
+    );
     assert!(o.status.success(), "{}", text(&o));
     assert!(
         text(&o).contains("0 in the cache, 4 to run"),

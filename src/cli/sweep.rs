@@ -365,6 +365,7 @@ fn write_out(
         out,
         &format!("Sweep {}", study.name),
         &study.input_columns,
+        &study.table_columns,
         &rows,
         study.reference.as_ref(),
     )?;

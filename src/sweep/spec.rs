@@ -31,7 +31,8 @@
 //! `{seed}`), else `key=value` joined by `_` (grid) or `row<N>` (CSV). With `seeds`,
 //! `_seed<N>` is appended unless the template uses `{seed}`. Unknown keys, an empty grid
 //! or list, a CSV column that does not exist are refused, naming the field.
-//! `[reference]` (optional) adds a discharge curve to compare each point with
+//! `table_columns = ["phi_a", "vcs_mm_per_s"]` (optional) picks the summary fields of the
+//! Markdown table (results.csv has them all). `[reference]` (optional) adds a discharge curve to compare each point with
 //! ([`super::table::Reference`]).
 
 use super::table::Reference;
@@ -54,6 +55,7 @@ struct SpecFile {
     point: Option<Vec<ListPoint>>,
     csv: Option<CsvFile>,
     reference: Option<ReferenceFile>,
+    table_columns: Option<Vec<String>>,
 }
 
 /// The spec's `[base]` table. A new kind of base adds its fields here (all optional,
@@ -140,6 +142,8 @@ pub struct Study {
     /// The input columns of the results table, in order.
     pub input_columns: Vec<String>,
     pub reference: Option<Reference>,
+    /// The summary fields the Markdown table shows (default: [`super::table::MD_MEASURES`]).
+    pub table_columns: Vec<String>,
 }
 
 /// A TOML value as it reads in an id or a table cell (strings without quotes).
@@ -304,6 +308,12 @@ impl Study {
             points: out,
             input_columns,
             reference,
+            table_columns: f.table_columns.unwrap_or_else(|| {
+                super::table::MD_MEASURES
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect()
+            }),
         })
     }
 

@@ -25,6 +25,14 @@ const MEASURES: &[&str] = &[
     "steps",
     "wall_s",
 ];
+/// The summary fields of the Markdown table unless a spec names others.
+pub const MD_MEASURES: &[&str] = &[
+    "rc_per_s",
+    "vcs_mm_per_s",
+    "discharged_final",
+    "n_total",
+    "wall_s",
+];
 /// Summary fields not in the table (a label, a flag that is false for every finished run).
 const SKIPPED: &[&str] = &["name", "interrupted"];
 
@@ -213,12 +221,13 @@ fn short(s: &str) -> String {
     }
 }
 
-/// Writes `results.csv` (every column) and `results.md` (inputs, status, the main measures,
-/// the reference columns, then the failures) into `dir`.
+/// Writes `results.csv` (every column) and `results.md` (inputs, status, the summary
+/// fields `md_measures`, the reference columns, then the failures) into `dir`.
 pub fn write(
     dir: &Path,
     title: &str,
     input_columns: &[String],
+    md_measures: &[String],
     rows: &[TableRow],
     reference: Option<&Reference>,
 ) -> Result<()> {
@@ -231,26 +240,21 @@ pub fn write(
     let bytes = w.into_inner().context("writing the table")?;
     super::cache::write_atomic(&csv_path, &bytes)?;
     let header = &table[0];
-    let md_cols: Vec<usize> = header
-        .iter()
-        .enumerate()
-        .filter(|(_, h)| {
-            let h = h.as_str();
-            h == "id"
-                || h == "status"
-                || input_columns.iter().any(|c| c == h)
-                || [
-                    "rc_per_s",
-                    "vcs_mm_per_s",
-                    "discharged_final",
-                    "n_total",
-                    "wall_s",
-                ]
-                .contains(&h)
-                || reference.is_some_and(|r| r.columns().iter().any(|c| c == h))
-        })
-        .map(|(i, _)| i)
-        .collect();
+    let find = |name: &str| header.iter().position(|h| h == name);
+    let mut wanted: Vec<String> = vec!["id".into(), "status".into()];
+    wanted.extend(input_columns.iter().cloned());
+    wanted.extend(md_measures.iter().cloned());
+    if let Some(r) = reference {
+        wanted.extend(r.columns());
+    }
+    let mut md_cols: Vec<usize> = Vec::new();
+    for w in &wanted {
+        if let Some(i) = find(w) {
+            if !md_cols.contains(&i) {
+                md_cols.push(i);
+            }
+        }
+    }
     let mut md = format!("# {title}\n\n");
     md.push_str(&format!(
         "| {} |\n|{}|\n",
