@@ -308,3 +308,39 @@ fn slurm_array_tasks_fill_the_cache_and_the_sweep_collects_them() {
     assert!(t.contains("2 cached, 0 to submit"), "{t}");
     assert!(!t.contains("submitted"), "{t}");
 }
+
+#[test]
+fn a_reference_curve_adds_its_rates_and_the_largest_difference() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let reference = tmp.path().join("ref.csv");
+    // beads out in the reference at vibration times 0, 0.01, 0.02 s; the tiny run has none
+    std::fs::write(&reference, "t_s,discharged\n0,0\n0.01,1\n0.02,3\n").expect("write");
+    let s = tmp.path().join("ref.toml");
+    std::fs::write(
+        &s,
+        format!(
+            "table_columns = [\"discharged_final\"]\n[base]\nconfig = \"{}\"\n{BASE_SET}\n\
+             [[point]]\nid = \"p\"\n[reference]\ncsv = \"ref.csv\"\nwindows_s = [[0.0, 0.02]]\n",
+            mini().display()
+        ),
+    )
+    .expect("write");
+    let out = tmp.path().join("out");
+    let o = sweep(&s, &out, &tmp.path().join("cache"), &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut r = csv::Reader::from_path(out.join("results.csv")).expect("csv");
+    let h = r.headers().expect("header").clone();
+    let row = r.records().next().expect("a row").expect("row");
+    let col = |name: &str| {
+        let i = h.iter().position(|x| x == name).unwrap_or_else(|| panic!("no {name} in {h:?}"));
+        row[i].to_string()
+    };
+    assert_eq!(col("discharged_final"), "0");
+    assert_eq!(col("max_abs_diff_discharged"), "3");
+    // the reference's least-squares slope over 0-0.02 s: 150 beads/s of 20
+    let ref_rate: f64 = col("ref_rc_0-0.02s_per_s").parse().expect("a number");
+    assert!((ref_rate - 7.5).abs() < 1e-6, "{ref_rate}");
+    assert_eq!(col("rc_0-0.02s_per_s").parse::<f64>().expect("a number"), 0.0);
+    let md = std::fs::read_to_string(out.join("results.md")).expect("md");
+    assert!(md.contains("| id | status | discharged_final | ref_rc_per_s |"), "{md}");
+}

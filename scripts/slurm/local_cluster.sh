@@ -3,6 +3,7 @@
 # Debian's slurm-wlm with munge, one node (this host, all its cores), one partition
 # `debug`, no accounting, no cgroups (proctrack/linuxproc, task/none), daemons as root.
 #
+#   scripts/slurm/local_cluster.sh install  # apt-get install slurm-wlm munge, if missing
 #   scripts/slurm/local_cluster.sh start    # install if needed, write the configs, start
 #   scripts/slurm/local_cluster.sh status   # sinfo and the daemons' pids
 #   scripts/slurm/local_cluster.sh stop     # stop slurmd, slurmctld, munged
@@ -147,6 +148,7 @@ stop() {
 }
 
 case $cmd in
+    install) install ;;
     start) start ;;
     stop) stop ;;
     status)
@@ -155,5 +157,5 @@ case $cmd in
             printf '%-10s %s\n' "$d" "$state"
         done
         sinfo 2>&1 || true ;;
-    *) die "usage: $0 start|status|stop" ;;
+    *) die "usage: $0 install|start|status|stop" ;;
 esac

@@ -99,12 +99,13 @@ printf '[[point]]\nid = "long"\n' >>stop.toml
 rm -rf out4 cache4
 "$VT" sweep stop.toml --out out4 --cache cache4 --slurm --quiet >stop1.log 2>&1 &
 sweep_pid=$!
-for _ in $(seq 300); do
-    compgen -G "cache4/*/partial/*/timeseries.csv" >/dev/null && break
+# once the run is under way (50 rows of its 10 000), Ctrl-C the waiting sweep
+rows() { cat cache4/*/partial/*/timeseries.csv 2>/dev/null | wc -l; }
+for _ in $(seq 600); do
+    (($(rows) > 50)) && break
     sleep 0.1
 done
-compgen -G "cache4/*/partial/*/timeseries.csv" >/dev/null || die "the long point did not start"
-sleep 1
+(($(rows) > 50)) || die "the long point did not start within 60 s"
 kill -INT "$sweep_pid"
 if wait "$sweep_pid"; then cat stop1.log; die "a stopped sweep exited 0"; fi
 grep -q "0 ran, 0 cached, 0 failed, 1 not finished" stop1.log || { cat stop1.log; die "not stopped"; }

@@ -91,11 +91,12 @@ impl Reference {
             out.push(fit(&run, Some(*w)));
             out.push(fit(&self.curve, Some(*w)));
         }
-        // at each reference time, the run's last sample at or before it
+        // at each reference time, the run's last sample at or before it (within 1 µs, less
+        // than a step: a run's clock ends within half a step of its end time)
         let mut worst: Option<f64> = None;
         for &(t, n) in &self.curve {
-            if run.last().is_some_and(|l| t <= l.0 + 1e-9) {
-                let k = run.partition_point(|p| p.0 <= t + 1e-9);
+            if run.last().is_some_and(|l| t <= l.0 + 1e-6) {
+                let k = run.partition_point(|p| p.0 <= t + 1e-6);
                 if k > 0 {
                     let d = (run[k - 1].1 - n).abs();
                     worst = Some(worst.map_or(d, |w: f64| w.max(d)));
