@@ -332,7 +332,10 @@ fn a_reference_curve_adds_its_rates_and_the_largest_difference() {
     let h = r.headers().expect("header").clone();
     let row = r.records().next().expect("a row").expect("row");
     let col = |name: &str| {
-        let i = h.iter().position(|x| x == name).unwrap_or_else(|| panic!("no {name} in {h:?}"));
+        let i = h
+            .iter()
+            .position(|x| x == name)
+            .unwrap_or_else(|| panic!("no {name} in {h:?}"));
         row[i].to_string()
     };
     assert_eq!(col("discharged_final"), "0");
@@ -340,7 +343,13 @@ fn a_reference_curve_adds_its_rates_and_the_largest_difference() {
     // the reference's least-squares slope over 0-0.02 s: 150 beads/s of 20
     let ref_rate: f64 = col("ref_rc_0-0.02s_per_s").parse().expect("a number");
     assert!((ref_rate - 7.5).abs() < 1e-6, "{ref_rate}");
-    assert_eq!(col("rc_0-0.02s_per_s").parse::<f64>().expect("a number"), 0.0);
+    assert_eq!(
+        col("rc_0-0.02s_per_s").parse::<f64>().expect("a number"),
+        0.0
+    );
     let md = std::fs::read_to_string(out.join("results.md")).expect("md");
-    assert!(md.contains("| id | status | discharged_final | ref_rc_per_s |"), "{md}");
+    assert!(
+        md.contains("| id | status | discharged_final | ref_rc_per_s |"),
+        "{md}"
+    );
 }
