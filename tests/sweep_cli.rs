@@ -259,7 +259,8 @@ fn slurm_array_tasks_fill_the_cache_and_the_sweep_collects_them() {
         "#!/bin/bash\nfor a in \"$@\"; do script=$a; done\n\
          read -r lo hi < <(sed -n 's/^#SBATCH --array=\\([0-9]*\\)-\\([0-9]*\\).*/\\1 \\2/p' \"$script\")\n\
          echo 4242\nrc=0\n\
-         for i in $(seq \"$lo\" \"$hi\"); do SLURM_ARRAY_TASK_ID=$i bash \"$script\" >\"$script.$i.log\" 2>&1 || rc=1; done\n\
+         for i in $(seq \"$lo\" \"$hi\"); do [ \"$i\" = \"${SKIP_TASK:-}\" ] && continue; \
+         SLURM_ARRAY_TASK_ID=$i bash \"$script\" >\"$script.$i.log\" 2>&1 || rc=1; done\n\
          exit $rc\n",
     )
     .expect("write");
@@ -307,6 +308,26 @@ fn slurm_array_tasks_fill_the_cache_and_the_sweep_collects_them() {
     let t = text(&o);
     assert!(t.contains("2 cached, 0 to submit"), "{t}");
     assert!(!t.contains("submitted"), "{t}");
+    // a task killed outright (here: never run) leaves no status: failed, its log named
+    let o = vt()
+        .arg("sweep")
+        .arg(&s)
+        .arg("--out")
+        .arg(tmp.path().join("out3"))
+        .arg("--cache")
+        .arg(tmp.path().join("cache3"))
+        .args(["--quiet", "--slurm", "--set", "drive.frequency_hz=40"])
+        .env("VIBROTWIN_SBATCH", &fake)
+        .env("SKIP_TASK", "1")
+        .output()
+        .expect("runs");
+    let t = text(&o);
+    assert!(t.contains("1 ran, 0 cached, 2 failed"), "{t}");
+    assert!(
+        t.contains("point b: its Slurm task left no result and no status; see ")
+            && t.contains("/logs/4242_1.out"),
+        "{t}"
+    );
 }
 
 #[test]

@@ -205,7 +205,7 @@ impl SweepCmd {
                 plan.to_run.len()
             );
             if plan.to_run.is_empty() {
-                slurm::collect(&plan, Path::new(""), &cache)
+                slurm::collect(&plan, Path::new(""), &cache, None)
             } else {
                 let sub = slurm::submit(&plan, s)?;
                 eprintln!(
@@ -261,8 +261,7 @@ fn collect_only(
 ) -> Result<Vec<PointResult>> {
     let mut out = Vec::new();
     for p in points {
-        let mut config = p.config;
-        config.run.threads = 1;
+        let config = sweep::run_config(p.config);
         let key =
             sweep::key::key_for(&config, engine).with_context(|| format!("point {}", p.id))?;
         out.push(match cache.lookup(&key) {
@@ -297,8 +296,7 @@ fn dry_run(
     println!("|---|---|---|---:|");
     let mut cached = 0;
     for p in &points {
-        let mut c = p.config.clone();
-        c.run.threads = 1;
+        let c = sweep::run_config(p.config.clone());
         let key = sweep::key::key_for(&c, engine).with_context(|| format!("point {}", p.id))?;
         let content = sweep::key::content_key(&c).with_context(|| format!("point {}", p.id))?;
         let hit = cache.as_ref().is_some_and(|k| k.lookup(&key).is_some());
@@ -363,7 +361,10 @@ fn write_out(
         .collect();
     table::write(
         out,
-        &format!("Sweep {}", study.name),
+        &match &study.description {
+            Some(d) => format!("Sweep {}\n\n{d}", study.name),
+            None => format!("Sweep {}", study.name),
+        },
         &study.input_columns,
         &study.table_columns,
         &rows,

@@ -38,8 +38,7 @@ pub(crate) fn run_points_with(
     let mut by_key: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     let mut jobs: Vec<Job> = Vec::new();
     for (i, p) in points.into_iter().enumerate() {
-        let mut config = p.config;
-        config.run.threads = 1;
+        let config = super::run_config(p.config);
         let keyed = crate::config::validate(&config)
             .context("invalid config")
             .and_then(|()| Ok((key_for(&config, engine)?, content_key(&config)?)));

@@ -187,6 +187,14 @@ pub fn run_points(points: Vec<Point>, opts: &SweepOptions) -> anyhow::Result<Vec
     local::run_points_with(points, opts, &EngineVersion::current())
 }
 
+/// The config a point runs with: one thread, no `[output]` (VTK, rerun frames), the rest
+/// as given. Neither change alters a result, and neither enters the key.
+pub fn run_config(mut config: SimConfig) -> SimConfig {
+    config.run.threads = 1;
+    config.output = Default::default();
+    config
+}
+
 /// Checks that ids are usable folder names and unique.
 pub fn check_ids<'a>(ids: impl IntoIterator<Item = &'a str>) -> anyhow::Result<()> {
     let mut seen = std::collections::BTreeSet::new();

@@ -130,8 +130,7 @@ pub fn plan(
     let mut ids = Vec::new();
     for (i, p) in points.into_iter().enumerate() {
         ids.push(p.id.clone());
-        let mut config = p.config;
-        config.run.threads = 1;
+        let config = super::run_config(p.config);
         let keyed = crate::config::validate(&config)
             .context("invalid config")
             .and_then(|()| Ok(key_for(&config, engine)?))
@@ -319,6 +318,7 @@ pub fn wait_and_collect(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    let mut cancelled = false;
     if let Some(child) = sub.child.as_mut() {
         loop {
             let finished = plan
@@ -339,17 +339,27 @@ pub fn wait_and_collect(
                 bar.println(format!("stopping: scancel {}", sub.job_id));
                 let _ = Command::new(&slurm.scancel).arg(&sub.job_id).status();
                 let _ = child.wait();
+                cancelled = true;
                 break;
             }
             std::thread::sleep(Duration::from_secs_f64(slurm.poll_s.max(0.05)));
         }
     }
     bar.finish_and_clear();
-    Ok(collect(plan, &sub.dir, &cache))
+    let ended = (sub.child.is_some() && !cancelled).then_some(sub.job_id.as_str());
+    Ok(collect(plan, &sub.dir, &cache, ended))
 }
 
 /// The results of a submission as far as the cache and the tasks' status files have them.
-pub fn collect(plan: &Plan, submission: &Path, cache: &Cache) -> Vec<PointResult> {
+/// With `ended` (the job's id, when it ended without being cancelled), a point whose task
+/// left neither a result nor a status (killed outright: out of memory, a lost node) is
+/// `Failed`, pointing at its log; otherwise such a point is `Stopped`.
+pub fn collect(
+    plan: &Plan,
+    submission: &Path,
+    cache: &Cache,
+    ended: Option<&str>,
+) -> Vec<PointResult> {
     let mut out: Vec<Option<PointResult>> = plan.known.clone();
     for (n, &i) in plan.to_run.iter().enumerate() {
         let p = &plan.manifest.points[n];
@@ -366,8 +376,16 @@ pub fn collect(plan: &Plan, submission: &Path, cache: &Cache) -> Vec<PointResult
                 let task: Option<TaskStatus> = std::fs::read_to_string(&status_file)
                     .ok()
                     .and_then(|t| serde_json::from_str(&t).ok());
-                let status = match task {
-                    Some(TaskStatus { error: Some(e), .. }) => PointStatus::Failed(e),
+                let status = match (task, ended) {
+                    (Some(TaskStatus { error: Some(e), .. }), _) => PointStatus::Failed(e),
+                    (None, Some(job)) => PointStatus::Failed(format!(
+                        "point {}: its Slurm task left no result and no status; see {}",
+                        p.id,
+                        submission
+                            .join("logs")
+                            .join(format!("{job}_{n}.out"))
+                            .display()
+                    )),
                     _ => PointStatus::Stopped,
                 };
                 PointResult {
@@ -408,11 +426,11 @@ pub fn run_points_slurm(
     let plan = plan(points, opts, &engine, false)?;
     let cache = Cache::open(&opts.cache_dir, &engine)?;
     if plan.to_run.is_empty() {
-        return Ok(collect(&plan, Path::new(""), &cache));
+        return Ok(collect(&plan, Path::new(""), &cache, None));
     }
     let sub = submit(&plan, slurm)?;
     if !slurm.wait {
-        return Ok(collect(&plan, &sub.dir, &cache));
+        return Ok(collect(&plan, &sub.dir, &cache, None));
     }
     wait_and_collect(&plan, sub, opts, slurm)
 }

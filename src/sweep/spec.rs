@@ -46,7 +46,6 @@ use std::path::{Path, PathBuf};
 #[serde(deny_unknown_fields)]
 struct SpecFile {
     name: Option<String>,
-    #[allow(dead_code)]
     description: Option<String>,
     base: BaseFile,
     seeds: Option<Vec<u64>>,
@@ -134,6 +133,7 @@ pub struct StudyPoint {
 #[derive(Debug, Clone)]
 pub struct Study {
     pub name: String,
+    pub description: Option<String>,
     pub spec_path: PathBuf,
     pub base: Base,
     /// Overrides on every point (the spec's `base.set`).
@@ -302,6 +302,7 @@ impl Study {
         };
         Ok(Study {
             name,
+            description: f.description,
             spec_path: path.to_path_buf(),
             base,
             base_set: f.base.set,
