@@ -14,7 +14,10 @@
 //! pub struct PointResult { pub id, pub key, pub dir, pub status, pub wall_s }
 //! pub fn run_points(points: Vec<Point>, opts: &SweepOptions) -> anyhow::Result<Vec<PointResult>>
 //! pub fn cache_key(config: &SimConfig) -> anyhow::Result<String>
-//! pub fn slurm::run_points_slurm(points, opts, &SlurmOptions) -> anyhow::Result<Vec<PointResult>>
+//! pub fn run_config(config: SimConfig) -> SimConfig   // what a point runs with
+//! pub fn slurm::run_points_slurm(points: Vec<Point>, opts: &SweepOptions, slurm: &SlurmOptions)
+//!     -> anyhow::Result<Vec<PointResult>>
+//! pub fn spec::Study::load(path) -> Result<Study>; Study::configs(&self, extra_sets) -> Result<Vec<Point>>
 //! ```
 //!
 //! - `Point::config` is the effective config, `run.seed` included. `run.threads` is set
