@@ -66,7 +66,7 @@
 //! # Studies and their bases
 //!
 //! A study (a TOML spec, [`spec`]) names a base and its points (a grid, a list, or a CSV,
-//! with seeds as one more axis); [`spec::Study::points`] turns it into [`Point`]s. The base
+//! with seeds as one more axis); [`spec::Study::configs`] turns it into [`Point`]s. The base
 //! is [`spec::Base`], today one kind (`Base::Config`, a config file). **Extension point:**
 //! a base made from a run record and a model file (the twin's) is one more variant of
 //! `spec::Base` and its arm in `Base::toml_text` (the base config as TOML text, to which
