@@ -1,22 +1,20 @@
 //! Safety limits and the checks that stop the drive.
 //!
 //! Limits come from config and are checked before anything is sent to the box. At run
-//! time the bench stops the drive on: Ctrl-C or a panic; a sensor alarm; no samples for
-//! longer than `sample_timeout_ms`; a measured amplitude above
-//! `overamplitude_factor × setpoint` (plus a noise floor, so that a near-zero setpoint
-//! during a ramp does not trip on sensor noise). Amplitude is only ever ramped.
+//! time the bench stops the drive on: a second Ctrl-C, SIGTERM, SIGHUP or a panic; the
+//! laser's alarm; no samples for longer than `sample_timeout_ms`; a measured amplitude
+//! above `overamplitude_factor × setpoint` (plus a noise floor, so that a near-zero
+//! setpoint during a ramp does not trip on sensor noise). Amplitude is only ever ramped,
+//! except by those stops. This module reads no files and knows no devices.
 
 use std::collections::VecDeque;
-use std::path::Path;
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::devices::config::{check_range, ConfigError};
-
 const G_M_S2: f64 = 9.80665;
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
     pub max_amplitude_mm: f64,
@@ -64,6 +62,26 @@ pub enum LimitError {
     NotFinite(f64),
 }
 
+/// A limit that is not a usable number: the field (`limits.…`) and what is wrong. The
+/// config loader adds the file's name; this module reads no files, so the drivers can
+/// use it without a way back into the device layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("field `{field}`: {message}")]
+pub struct InvalidLimit {
+    pub field: &'static str,
+    pub message: String,
+}
+
+fn check_range(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), InvalidLimit> {
+    if !value.is_finite() || value < lo || value > hi {
+        return Err(InvalidLimit {
+            field,
+            message: format!("{value} is outside the allowed range [{lo}, {hi}]"),
+        });
+    }
+    Ok(())
+}
+
 /// Peak acceleration of x = A sin 2πft, in m/s².
 pub fn peak_acceleration_m_s2(amplitude_mm: f64, frequency_hz: f64) -> f64 {
     let w = 2.0 * std::f64::consts::PI * frequency_hz;
@@ -71,65 +89,57 @@ pub fn peak_acceleration_m_s2(amplitude_mm: f64, frequency_hz: f64) -> f64 {
 }
 
 impl Limits {
-    pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
+    /// Checks every limit's range; a config loader names the file around the error.
+    pub fn validate(&self) -> Result<(), InvalidLimit> {
         check_range(
-            path,
             "limits.max_amplitude_mm",
             self.max_amplitude_mm,
             0.0,
             10.0,
         )?;
         check_range(
-            path,
             "limits.min_frequency_hz",
             self.min_frequency_hz,
             0.1,
             5000.0,
         )?;
         check_range(
-            path,
             "limits.max_frequency_hz",
             self.max_frequency_hz,
             self.min_frequency_hz,
             5000.0,
         )?;
         check_range(
-            path,
             "limits.max_acceleration_m_s2",
             self.max_acceleration_m_s2,
             0.0,
             2000.0,
         )?;
         check_range(
-            path,
             "limits.ramp_rate_mm_per_s",
             self.ramp_rate_mm_per_s,
             1e-3,
             100.0,
         )?;
         check_range(
-            path,
             "limits.watchdog_timeout_ms",
             self.watchdog_timeout_ms as f64,
             20.0,
             60_000.0,
         )?;
         check_range(
-            path,
             "limits.sample_timeout_ms",
             self.sample_timeout_ms as f64,
             5.0,
             10_000.0,
         )?;
         check_range(
-            path,
             "limits.overamplitude_factor",
             self.overamplitude_factor,
             1.0,
             10.0,
         )?;
         check_range(
-            path,
             "limits.amplitude_noise_floor_mm",
             self.amplitude_noise_floor_mm,
             0.0,
@@ -216,10 +226,12 @@ impl Ramp {
 /// Why the drive was stopped.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Trip {
-    SensorAlarm,
+    /// The sensor on `channel` raised its alarm (the laser's alarm stops the drive).
+    SensorAlarm { channel: u8 },
     NoSamples { for_ms: u64 },
     OverAmplitude { measured_mm: f64, ceiling_mm: f64 },
-    Interrupted,
+    /// An immediate stop was asked for: a second Ctrl-C, SIGTERM, SIGHUP (named).
+    Interrupted(String),
     Panic(String),
     Device(String),
 }
@@ -227,7 +239,8 @@ pub enum Trip {
 impl std::fmt::Display for Trip {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Trip::SensorAlarm => write!(f, "sensor alarm"),
+            Trip::SensorAlarm { channel: 0 } => write!(f, "channel 0 (laser): sensor alarm"),
+            Trip::SensorAlarm { channel } => write!(f, "channel {channel}: sensor alarm"),
             Trip::NoSamples { for_ms } => write!(f, "no displacement samples for {for_ms} ms"),
             Trip::OverAmplitude {
                 measured_mm,
@@ -236,7 +249,7 @@ impl std::fmt::Display for Trip {
                 f,
                 "measured amplitude {measured_mm:.4} mm above the ceiling {ceiling_mm:.4} mm"
             ),
-            Trip::Interrupted => write!(f, "interrupted (Ctrl-C)"),
+            Trip::Interrupted(by) => write!(f, "interrupted ({by})"),
             Trip::Panic(m) => write!(f, "panic: {m}"),
             Trip::Device(m) => write!(f, "device: {m}"),
         }
@@ -247,10 +260,10 @@ impl Trip {
     /// Short machine-readable kind for `events.csv`.
     pub fn kind(&self) -> &'static str {
         match self {
-            Trip::SensorAlarm => "sensor_alarm",
+            Trip::SensorAlarm { .. } => "sensor_alarm",
             Trip::NoSamples { .. } => "no_samples",
             Trip::OverAmplitude { .. } => "over_amplitude",
-            Trip::Interrupted => "interrupted",
+            Trip::Interrupted(_) => "interrupted",
             Trip::Panic(_) => "panic",
             Trip::Device(_) => "device_fault",
         }

@@ -7,12 +7,10 @@
 
 mod bench_support;
 
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 use std::time::Duration;
 
 use vibrotwin::bench::{run_recipe, BenchError};
-use vibrotwin::devices::sim::Fault;
+use vibrotwin::devices::fake::Fault;
 use vibrotwin::record::{read_run, RunRecord};
 
 enum Target {
@@ -34,8 +32,9 @@ async fn run_with(target: Target, fault: Fault) -> (Result<(), BenchError>, RunR
     let out = dir.path().join("runs");
     let task = {
         let out = out.clone();
+        let opts = bench_support::options(&sim);
         tokio::spawn(async move {
-            run_recipe(&bench, &recipe, &out, Arc::new(AtomicBool::new(false)))
+            run_recipe(&bench, &recipe, &out, opts)
                 .await
                 .map(|_| ())
         })
@@ -103,15 +102,51 @@ async fn gateway_stall_stops_the_drive() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sensor_alarm_stops_the_drive() {
-    let (res, rec, running) = run_with(Target::Gateway, Fault::SensorAlarm { for_ms: 300 }).await;
+    let alarm = Fault::SensorAlarm {
+        channel: 0,
+        for_ms: 300,
+    };
+    let (res, rec, running) = run_with(Target::Gateway, alarm).await;
     assert_stopped(&res, &rec, running, "sensor_alarm");
+}
+
+/// The heap gauge's alarm does not stop the drive: it is an event at its start and its
+/// end, and `bench check` calls the stretch between invalid.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn heap_gauge_alarm_is_recorded_as_an_invalid_stretch() {
+    let alarm = Fault::SensorAlarm {
+        channel: 1,
+        for_ms: 200,
+    };
+    let (res, rec, running) = run_with(Target::Gateway, alarm).await;
+    res.expect("run completes");
+    assert!(!running);
+    let k = kinds(&rec);
+    assert!(
+        k.contains(&"sensor_alarm".into()) && k.contains(&"alarm_cleared".into()),
+        "{k:?}"
+    );
+    let c = vibrotwin::record::check::check_run(&rec);
+    assert!(!c.ok());
+    let stretch = c
+        .invalid
+        .iter()
+        .find(|i| i.why.contains("sensor alarm"))
+        .expect("an invalid stretch");
+    assert_eq!(stretch.file, "heap.csv");
+    let len = stretch.to_s - stretch.from_s;
+    assert!((0.1..0.5).contains(&len), "{stretch:?}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn gateway_disconnect_stops_the_drive() {
     let (res, rec, running) = run_with(Target::Gateway, Fault::Disconnect { for_ms: 400 }).await;
     assert_stopped(&res, &rec, running, "no_samples");
-    assert!(kinds(&rec).contains(&"gateway_disconnected".into()));
+    let disconnects = kinds(&rec)
+        .iter()
+        .filter(|k| *k == "gateway_disconnected")
+        .count();
+    assert_eq!(disconnects, 1, "one disconnect, one event: {:?}", kinds(&rec));
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

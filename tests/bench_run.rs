@@ -3,10 +3,7 @@
 
 mod bench_support;
 
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-
-use vibrotwin::bench::run_recipe;
+use vibrotwin::record::check::{check_run, Ending};
 use vibrotwin::record::read_run;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -15,10 +12,11 @@ async fn full_run_records_every_setpoint() {
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
     let recipe = bench_support::recipe(&[(0.3, 50.0, 0.6), (0.2, 60.0, 0.3)]);
     let out = dir.path().join("runs");
-    let runs = run_recipe(&bench, &recipe, &out, Arc::new(AtomicBool::new(false)))
+    let outcome = bench_support::run(&sim, &bench, &recipe, &out)
         .await
         .expect("run");
-    assert_eq!(runs.len(), 2);
+    assert_eq!(outcome.runs.len(), 2);
+    assert_eq!(outcome.ended_early, None);
     assert!(!sim.exciter.state().running, "drive off at the end");
 
     let r = read_run(&out.join("test-A0.30_f50")).expect("valid record");
@@ -51,5 +49,8 @@ async fn full_run_records_every_setpoint() {
     let h_last = r.heap.last().expect("heap").1;
     assert!(h_last > h_first + 0.5, "heap {h_first} → {h_last}");
     assert!(r.heap.len() > 30, "heap rows at 50 Hz: {}", r.heap.len());
+    let c = check_run(&r);
+    assert!(c.ok(), "{c:?}");
+    assert!(matches!(c.ending, Ending::Complete { .. }));
     read_run(&out.join("test-A0.20_f60")).expect("second record");
 }

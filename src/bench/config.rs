@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::devices::config::{check_range, load_toml, ConfigError};
 use crate::devices::gateway::GatewaySettings;
 use crate::devices::regmap::RegisterMap;
+use crate::devices::sensors::{HeapGauge, Laser};
 use crate::record::run_toml::{Fill, Silo, Trough};
 use crate::safety::Limits;
 
@@ -19,6 +20,11 @@ pub struct BenchConfig {
     pub register_map: PathBuf,
     pub exciter: ExciterPort,
     pub gateway: GatewayConfig,
+    /// The laser on the trough (gateway channel 0).
+    pub laser: Laser,
+    /// The heap gauge over the silo (channel 1); absent on a bench without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heap_gauge: Option<HeapGauge>,
     pub limits: Limits,
 }
 
@@ -35,10 +41,6 @@ pub struct GatewayConfig {
     pub baud_rate: u32,
     pub sample_rate_hz: u32,
     pub timeout_ms: u64,
-    pub heap_channel: bool,
-    pub heap_empty_reading_mm: f64,
-    /// Interval of the heap rows written to `heap.csv` (averaged from the gauge).
-    pub heap_interval_ms: u64,
 }
 
 /// A loaded bench config with its register map.
@@ -51,7 +53,10 @@ pub struct Bench {
 impl Bench {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let config: BenchConfig = load_toml(path)?;
-        config.limits.validate(path)?;
+        config
+            .limits
+            .validate()
+            .map_err(|e| ConfigError::field(path, e.field, e.message))?;
         let g = &config.gateway;
         check_range(
             path,
@@ -67,13 +72,10 @@ impl Bench {
             5.0,
             10_000.0,
         )?;
-        check_range(
-            path,
-            "gateway.heap_interval_ms",
-            g.heap_interval_ms as f64,
-            1.0,
-            10_000.0,
-        )?;
+        config.laser.validate(path)?;
+        if let Some(h) = &config.heap_gauge {
+            h.validate(path)?;
+        }
         let map_path = path
             .parent()
             .unwrap_or(Path::new("."))
@@ -98,8 +100,8 @@ impl Bench {
             baud_rate: g.baud_rate,
             sample_rate_hz: g.sample_rate_hz,
             timeout: Duration::from_millis(g.timeout_ms),
-            heap_channel: g.heap_channel,
-            heap_empty_reading_mm: g.heap_empty_reading_mm,
+            laser: self.config.laser.clone(),
+            heap_gauge: self.config.heap_gauge.clone(),
             reconnect_budget: self.config.limits.sample_timeout() / 2,
         }
     }
@@ -112,11 +114,25 @@ pub struct Recipe {
     pub id_prefix: String,
     #[serde(default)]
     pub notes: String,
+    /// What the operator does between setpoints.
+    #[serde(default)]
+    pub procedure: Procedure,
     #[serde(rename = "setpoint")]
     pub setpoints: Vec<Setpoint>,
     pub trough: Trough,
     pub fill: Fill,
     pub silo: Silo,
+}
+
+/// The operator's part of a recipe.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Procedure {
+    /// Before each setpoint after the first (and the first one of a resumed recipe) the
+    /// host pauses with the drive off until the operator has emptied the silo and poured
+    /// the fill again, and confirms. Without it the silo holds the last setpoint's heap.
+    #[serde(default)]
+    pub empty_silo_between_setpoints: bool,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -159,6 +175,19 @@ impl Recipe {
             limits
                 .check(sp.amplitude_mm, sp.frequency_hz)
                 .map_err(|e| ConfigError::field(path, format!("setpoint[{i}]"), e.to_string()))?;
+        }
+        let mut seen = std::collections::HashMap::new();
+        for (i, sp) in r.setpoints.iter().enumerate() {
+            if let Some(j) = seen.insert(sp.run_id(&r.id_prefix), i) {
+                return Err(ConfigError::field(
+                    path,
+                    format!("setpoint[{i}]"),
+                    format!(
+                        "gives the run id `{}` of setpoint[{j}]: two records cannot share a folder",
+                        sp.run_id(&r.id_prefix)
+                    ),
+                ));
+            }
         }
         Ok(r)
     }

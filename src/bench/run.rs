@@ -1,25 +1,26 @@
-//! One bench run per setpoint: connect, check, ramp up, record, ramp down, with the
-//! safety checks on every tick and everything that happens written to the record.
+//! A recipe on the bench: the checks that can be made before driving (the plan, the
+//! devices' identities), then one record per setpoint, with the operator's pause to
+//! empty the silo between setpoints, a graceful or immediate stop, and resuming a
+//! stopped recipe into the same campaign folder.
 
+use std::future::Future;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::pin::Pin;
 
 use firmware_protocol::StatusFlags;
 
-use super::config::{Bench, Recipe, Setpoint};
-use crate::devices::gateway::{Batch, Gateway};
+use super::config::{Bench, Recipe};
+use super::live::LiveSink;
+use super::notebook::{self, Identities};
+use super::setpoint::{run_setpoint, SetpointJob};
+use super::stop::{StopControl, StopLevel};
+use crate::devices::fake::gateway::GatewayHandle;
+use crate::devices::gateway::Gateway;
 use crate::devices::hev50::Hev50;
-use crate::devices::{DeviceError, ErrorKind, Exciter};
-use crate::record::run_toml::{Drive, RunInfo, RunToml, FORMAT};
-use crate::record::{RecordWriter, Recorder};
-use crate::safety::{AmplitudeMonitor, Ramp, Trip};
-
-/// Control period: ramp steps, safety checks and box traffic happen once per tick.
-const TICK: Duration = Duration::from_millis(10);
-/// Status polls (and so watchdog feeds) while the amplitude is not changing.
-const POLL_EVERY: Duration = Duration::from_millis(50);
+use crate::devices::{DeviceError, Exciter};
+use crate::record::check::{check_run, describe_ending};
+use crate::record::run_toml::fill_height_mm;
+use crate::safety::{peak_acceleration_m_s2, Trip};
 
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -29,6 +30,9 @@ pub enum BenchError {
     Record(#[from] crate::record::WriteError),
     #[error("run {run}: drive stopped: {trip}")]
     Tripped { run: String, trip: Trip },
+    /// A check before driving failed; nothing was driven.
+    #[error("refused before driving: {0}")]
+    Preflight(String),
 }
 
 /// How a finished setpoint went.
@@ -41,371 +45,412 @@ pub struct RunSummary {
     pub measured_amplitude_mm: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Phase {
-    RampUp,
-    Hold { until: Instant },
-    RampDown,
+/// How a recipe went.
+#[derive(Debug, Clone, Default)]
+pub struct RecipeOutcome {
+    pub runs: Vec<RunSummary>,
+    /// Setpoints left out because their folder exists (with `resume`).
+    pub skipped: Vec<String>,
+    /// Why the recipe ended before its last setpoint (a graceful stop, the operator).
+    pub ended_early: Option<String>,
 }
 
-/// Runs every setpoint of `recipe` in turn; stops at the first trip.
+pub type BoxFuture<T> = Pin<Box<dyn Future<Output = T> + Send>>;
+
+/// The person at the bench, for what only a person can do.
+pub trait Operator: Send {
+    /// Asks for the silo to be emptied and the fill poured again before `next_run`;
+    /// resolves to true once confirmed, false to end the recipe here.
+    fn empty_silo(&mut self, next_run: &str) -> BoxFuture<bool>;
+}
+
+/// Asks on the terminal and waits for Enter (`q` or end of input ends the recipe).
+#[derive(Debug, Default)]
+pub struct TerminalOperator;
+
+impl Operator for TerminalOperator {
+    fn empty_silo(&mut self, next_run: &str) -> BoxFuture<bool> {
+        eprintln!(
+            "\nbefore {next_run}: drive off. Empty the silo, pour the fill onto the trough again, \
+             then press Enter (q and Enter ends the recipe here)"
+        );
+        Box::pin(async {
+            tokio::task::spawn_blocking(|| {
+                let mut line = String::new();
+                match std::io::stdin().read_line(&mut line) {
+                    Ok(0) | Err(_) => false,
+                    Ok(_) => !line.trim().eq_ignore_ascii_case("q"),
+                }
+            })
+            .await
+            .unwrap_or(false)
+        })
+    }
+}
+
+/// The simulated operator: empties the fake silo at once.
+pub struct FakeOperator {
+    pub gateway: GatewayHandle,
+    /// How many times it was asked.
+    pub asked: std::sync::Arc<std::sync::atomic::AtomicU32>,
+}
+
+impl FakeOperator {
+    pub fn new(gateway: GatewayHandle) -> Self {
+        Self {
+            gateway,
+            asked: Default::default(),
+        }
+    }
+}
+
+impl Operator for FakeOperator {
+    fn empty_silo(&mut self, next_run: &str) -> BoxFuture<bool> {
+        tracing::info!("before {next_run}: the simulated operator empties the silo");
+        self.asked
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.gateway.empty_silo();
+        Box::pin(async { true })
+    }
+}
+
+/// What a recipe run is given besides the bench and the recipe.
+pub struct RunOptions {
+    pub stop: StopControl,
+    pub operator: Box<dyn Operator>,
+    /// Receivers of the samples, events and status as they are recorded.
+    pub live: Vec<Box<dyn LiveSink>>,
+    /// Leave out setpoints whose folder exists and go on with the rest.
+    pub resume: bool,
+    /// The recipe's path, for the records.
+    pub recipe_path: String,
+}
+
+impl RunOptions {
+    pub fn new(operator: Box<dyn Operator>) -> Self {
+        Self {
+            stop: StopControl::new(),
+            operator,
+            live: Vec::new(),
+            resume: false,
+            recipe_path: String::new(),
+        }
+    }
+}
+
+/// One setpoint in the plan.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    pub id: String,
+    pub dir: PathBuf,
+    pub amplitude_mm: f64,
+    pub frequency_hz: f64,
+    pub ramp_s: f64,
+    pub hold_s: f64,
+    /// The operator empties the silo before it.
+    pub pause_before: bool,
+    /// Why it is left out (its folder exists and `resume` is on).
+    pub skip: Option<String>,
+}
+
+/// What a recipe will do, from the checks that need no device.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub setpoints: Vec<Planned>,
+    pub identities: Option<Identities>,
+}
+
+impl Plan {
+    /// Drive time of the setpoints to be run (settling, ramps, holds), in s.
+    pub fn drive_time_s(&self) -> f64 {
+        self.setpoints
+            .iter()
+            .filter(|p| p.skip.is_none())
+            .map(|p| 0.1 + 2.0 * p.ramp_s + p.hold_s)
+            .sum()
+    }
+
+    pub fn pauses(&self) -> usize {
+        self.setpoints
+            .iter()
+            .filter(|p| p.skip.is_none() && p.pause_before)
+            .count()
+    }
+
+    pub fn describe(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        for (i, p) in self.setpoints.iter().enumerate() {
+            let g = peak_acceleration_m_s2(p.amplitude_mm, p.frequency_hz) / 9.80665;
+            let _ = write!(s, "  {}. {}: ", i + 1, p.id);
+            if let Some(why) = &p.skip {
+                let _ = writeln!(s, "skipped: {why}");
+                continue;
+            }
+            if p.pause_before {
+                let _ = write!(s, "pause (empty the silo, pour the fill); ");
+            }
+            let _ = writeln!(
+                s,
+                "{:.3} mm at {} Hz ({g:.2} g), ramp {:.2} s, hold {} s, ramp {:.2} s -> {}",
+                p.amplitude_mm,
+                p.frequency_hz,
+                p.ramp_s,
+                p.hold_s,
+                p.ramp_s,
+                p.dir.display()
+            );
+        }
+        let t = self.drive_time_s();
+        let _ = write!(
+            s,
+            "drive time {t:.1} s ({}:{:02} min)",
+            (t / 60.0).floor(),
+            (t % 60.0).round() as u32
+        );
+        match self.pauses() {
+            0 => s.push('\n'),
+            n => {
+                let _ = writeln!(s, " plus {n} pause(s) for the operator");
+            }
+        }
+        if let Some(ids) = &self.identities {
+            s.push_str(&describe_identities(ids));
+        }
+        s
+    }
+}
+
+fn describe_identities(ids: &Identities) -> String {
+    let d = ids.record();
+    let mut s = String::new();
+    if let Some(e) = d.exciter {
+        s.push_str(&format!(
+            "exciter box on {}: firmware {}, id {}\n",
+            e.port,
+            e.firmware.as_deref().unwrap_or("(not in the map)"),
+            e.device_id.map_or("(not in the map)".into(), |i| i.to_string())
+        ));
+    }
+    if let Some(g) = d.gateway {
+        s.push_str(&format!(
+            "gateway on {}: firmware {}, id {:#06x}, protocol {}, {} channels, {}-bit ADC, up to {} Hz\n",
+            g.port, g.firmware, g.device_id, g.protocol_version, g.channel_count, g.adc_bits, g.max_sample_rate_hz
+        ));
+    }
+    s
+}
+
+/// The checks that need no device: limits against every setpoint, run ids that do not
+/// collide, output folders that do not exist (or, with `resume`, are skipped).
+pub fn plan(bench: &Bench, recipe: &Recipe, out: &Path, resume: bool) -> Result<Plan, BenchError> {
+    let limits = &bench.config.limits;
+    let mut seen = std::collections::HashSet::new();
+    let mut setpoints = Vec::new();
+    let mut fresh_start = true;
+    for (i, sp) in recipe.setpoints.iter().enumerate() {
+        let id = sp.run_id(&recipe.id_prefix);
+        limits
+            .check(sp.amplitude_mm, sp.frequency_hz)
+            .map_err(|e| BenchError::Preflight(format!("setpoint[{i}] ({id}): {e}")))?;
+        if !(sp.duration_s.is_finite() && sp.duration_s >= 0.0) {
+            return Err(BenchError::Preflight(format!(
+                "setpoint[{i}] ({id}): duration_s {} is not a duration",
+                sp.duration_s
+            )));
+        }
+        if !seen.insert(id.clone()) {
+            return Err(BenchError::Preflight(format!(
+                "setpoint[{i}] has the run id `{id}` of an earlier setpoint: two records cannot share a folder"
+            )));
+        }
+        let dir = out.join(&id);
+        let skip = if dir.exists() {
+            if !resume {
+                return Err(BenchError::Preflight(format!(
+                    "{} exists: a record is never overwritten (--resume goes on with the setpoints not yet recorded; or choose another --out)",
+                    dir.display()
+                )));
+            }
+            Some(match crate::record::read_run(&dir) {
+                Ok(r) => format!("recorded already: {}", describe_ending(&check_run(&r).ending)),
+                Err(e) => format!("its folder exists (unreadable: {e}); move it away to record it again"),
+            })
+        } else {
+            None
+        };
+        let pause_before =
+            skip.is_none() && recipe.procedure.empty_silo_between_setpoints && !fresh_start;
+        // What follows a setpoint, recorded now or before, finds the silo as it left it.
+        fresh_start = false;
+        setpoints.push(Planned {
+            id,
+            dir,
+            amplitude_mm: sp.amplitude_mm,
+            frequency_hz: sp.frequency_hz,
+            ramp_s: sp.amplitude_mm / limits.ramp_rate_mm_per_s,
+            hold_s: sp.duration_s,
+            pause_before,
+            skip,
+        });
+    }
+    Ok(Plan {
+        setpoints,
+        identities: None,
+    })
+}
+
+/// Connects to both devices and reads who they are; refuses a box that reports a fault
+/// or already drives, a gateway without the channels or the rate the bench needs, or a
+/// laser in alarm. Drives nothing.
+pub async fn identify(bench: &Bench, ex: &mut Hev50, gw: &mut Gateway) -> Result<Identities, BenchError> {
+    ex.connect().await?;
+    let exciter = ex.identify().await?;
+    let status = ex.poll().await?;
+    if status.fault_code != 0 {
+        return Err(BenchError::Preflight(format!(
+            "the exciter's box reports fault code {}",
+            status.fault_code
+        )));
+    }
+    if status.driving {
+        return Err(BenchError::Preflight(
+            "the exciter's box is driving already (another host?)".into(),
+        ));
+    }
+    gw.connect().await?;
+    let info = gw
+        .info()
+        .copied()
+        .ok_or_else(|| BenchError::Preflight("the gateway gave no identity".into()))?;
+    let needed = if bench.config.heap_gauge.is_some() { 2 } else { 1 };
+    if info.channel_count < needed {
+        return Err(BenchError::Preflight(format!(
+            "the gateway has {} channel(s); the bench config needs {needed} (laser{})",
+            info.channel_count,
+            if needed == 2 { " and heap gauge" } else { "" }
+        )));
+    }
+    if info.max_sample_rate_hz < bench.config.gateway.sample_rate_hz {
+        return Err(BenchError::Preflight(format!(
+            "the gateway samples at most {} Hz; gateway.sample_rate_hz is {}",
+            info.max_sample_rate_hz, bench.config.gateway.sample_rate_hz
+        )));
+    }
+    let st = gw.status().await?;
+    if st.status.intersects(StatusFlags::sensor_alarm(0)) {
+        return Err(BenchError::Preflight(
+            "the laser (channel 0) is in alarm at rest: check its alignment".into(),
+        ));
+    }
+    if st.status.intersects(StatusFlags::sensor_alarm(1)) {
+        tracing::warn!("the heap gauge (channel 1) is in alarm at rest");
+    }
+    Ok(Identities {
+        exciter_port: ex.port().to_string(),
+        exciter: Some(exciter),
+        gateway_port: bench.config.gateway.port.clone(),
+        gateway: Some(info),
+    })
+}
+
+/// Everything `bench run` checks before driving, and nothing more.
+pub async fn dry_run(bench: &Bench, recipe: &Recipe, out: &Path, resume: bool) -> Result<Plan, BenchError> {
+    let mut plan = plan(bench, recipe, out, resume)?;
+    let (mut ex, mut gw) = devices(bench);
+    plan.identities = Some(identify(bench, &mut ex, &mut gw).await?);
+    Ok(plan)
+}
+
+fn devices(bench: &Bench) -> (Hev50, Gateway) {
+    (
+        Hev50::new(
+            bench.config.exciter.port.clone(),
+            bench.map.clone(),
+            bench.config.limits.clone(),
+        ),
+        Gateway::new(bench.gateway_settings()),
+    )
+}
+
+/// Runs the recipe's setpoints in turn; stops at the first trip, or after the setpoint
+/// under way on a graceful stop.
 pub async fn run_recipe(
     bench: &Bench,
     recipe: &Recipe,
     out: &Path,
-    stop: Arc<AtomicBool>,
-) -> Result<Vec<RunSummary>, BenchError> {
-    let mut done = Vec::new();
-    let mut ex = Hev50::new(
-        bench.config.exciter.port.clone(),
-        bench.map.clone(),
-        bench.config.limits.clone(),
-    );
-    let mut gw = Gateway::new(bench.gateway_settings());
-    for sp in &recipe.setpoints {
-        let id = sp.run_id(&recipe.id_prefix);
+    mut opts: RunOptions,
+) -> Result<RecipeOutcome, BenchError> {
+    let plan = plan(bench, recipe, out, opts.resume)?;
+    let (mut ex, mut gw) = devices(bench);
+    let ids = identify(bench, &mut ex, &mut gw).await?;
+    let fill_h = fill_height_mm(&recipe.fill, &recipe.silo);
+    let mut outcome = RecipeOutcome::default();
+    let mut ran_before = false;
+    for (i, (sp, planned)) in recipe.setpoints.iter().zip(&plan.setpoints).enumerate() {
+        if let Some(why) = &planned.skip {
+            tracing::info!("{}: {why}", planned.id);
+            outcome.skipped.push(planned.id.clone());
+            ran_before = true;
+            continue;
+        }
+        if opts.stop.level() >= StopLevel::Finish {
+            outcome.ended_early = Some(format!("{} before {}", opts.stop.reason(), planned.id));
+            break;
+        }
+        if planned.pause_before {
+            let stop = opts.stop.clone();
+            let confirmed = tokio::select! {
+                ok = opts.operator.empty_silo(&planned.id) => ok,
+                _ = stop.reached(StopLevel::Finish) => false,
+            };
+            if !confirmed {
+                let why = match opts.stop.level() {
+                    StopLevel::None => "the operator ended the recipe".to_string(),
+                    _ => opts.stop.reason(),
+                };
+                outcome.ended_early = Some(format!("{why} before {}", planned.id));
+                break;
+            }
+        }
+        // The silo is empty before the first setpoint (the operator prepared the bench)
+        // and after each pause; otherwise it holds the earlier setpoints' heap.
+        let emptied = planned.pause_before || !ran_before;
+        let id = planned.id.clone();
         tracing::info!(
             "run {id}: {} mm at {} Hz for {} s",
             sp.amplitude_mm,
             sp.frequency_hz,
             sp.duration_s
         );
-        let res = run_setpoint(bench, recipe, sp, &id, out, &mut ex, &mut gw, &stop).await;
-        match res {
-            Ok(s) => done.push(s),
+        let job = SetpointJob {
+            bench,
+            sp,
+            id: &id,
+            dir: planned.dir.clone(),
+            run: notebook::run_toml(bench, recipe, &opts.recipe_path, i, sp, emptied, &ids),
+            tare_heap: emptied,
+            stop: &opts.stop,
+            fill_height_mm: fill_h,
+        };
+        match run_setpoint(job, &mut ex, &mut gw, &mut opts.live).await {
+            Ok(s) => outcome.runs.push(s),
             Err(e) => {
-                // Whatever went wrong, the drive goes off before the error goes up.
-                if let Err(stop_err) = ex.emergency_stop().await {
-                    tracing::error!("emergency stop failed ({stop_err}); the box's watchdog will stop the drive");
+                // The drive goes off before the error goes up, where it may be on.
+                if ex.drive_may_be_on() {
+                    if let Err(stop_err) = ex.emergency_stop().await {
+                        tracing::error!("emergency stop failed ({stop_err}); the box's watchdog will stop the drive");
+                    }
                 }
                 let _ = gw.stop_streaming().await;
                 return Err(e);
             }
         }
-    }
-    Ok(done)
-}
-
-fn run_toml(recipe: &Recipe, sp: &Setpoint, id: &str) -> RunToml {
-    RunToml {
-        format: FORMAT.into(),
-        run: RunInfo {
-            id: id.into(),
-            notes: recipe.notes.clone(),
-        },
-        drive: Drive {
-            amplitude_mm: sp.amplitude_mm,
-            frequency_hz: sp.frequency_hz,
-        },
-        trough: recipe.trough.clone(),
-        fill: recipe.fill.clone(),
-        silo: recipe.silo.clone(),
-        sensor: None,
-    }
-}
-
-struct Acq {
-    rec: Recorder,
-    /// Device time (s) of drive-on; record time is device time minus this.
-    t0: f64,
-    monitor: AmplitudeMonitor,
-    last_sample: Instant,
-    last_t: f64,
-    heap_acc: (f64, f64, u32),
-    heap_interval_s: f64,
-    heap_next: f64,
-    samples: u64,
-    gaps: u64,
-}
-
-impl Acq {
-    fn take(&mut self, b: &Batch) -> Result<Option<Trip>, BenchError> {
-        if let Some(lost) = &b.lost {
-            self.gaps += 1;
-            let detail = format!(
-                "{} frame(s) lost; no samples between t = {:.6} s and {:.6} s",
-                lost.frames_lost,
-                lost.from_s - self.t0,
-                lost.to_s - self.t0
-            );
-            tracing::warn!("gap: {detail}");
-            self.rec.event(lost.from_s - self.t0, "gap", &detail)?;
-        }
-        for &(t, x) in &b.displacement {
-            let t = t - self.t0;
-            self.rec.displacement(t, x)?;
-            self.monitor.push(t, x);
-            self.last_t = t;
-            self.samples += 1;
-        }
-        for &(t, h) in &b.heap {
-            let t = t - self.t0;
-            self.heap_acc = (
-                self.heap_acc.0 + t,
-                self.heap_acc.1 + h,
-                self.heap_acc.2 + 1,
-            );
-            if t >= self.heap_next {
-                let n = f64::from(self.heap_acc.2);
-                self.rec.heap(self.heap_acc.0 / n, self.heap_acc.1 / n)?;
-                self.heap_acc = (0.0, 0.0, 0);
-                self.heap_next = t + self.heap_interval_s;
-            }
-        }
-        if !b.displacement.is_empty() {
-            self.last_sample = b.arrived;
-        }
-        if b.flags.intersects(StatusFlags::sensor_alarm(0)) {
-            return Ok(Some(Trip::SensorAlarm));
-        }
-        if b.flags.intersects(StatusFlags::out_of_range(0)) {
-            self.rec.event(
-                self.last_t,
-                "out_of_range",
-                "displacement sensor out of its range",
-            )?;
-        }
-        Ok(None)
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-async fn run_setpoint(
-    bench: &Bench,
-    recipe: &Recipe,
-    sp: &Setpoint,
-    id: &str,
-    out: &Path,
-    ex: &mut Hev50,
-    gw: &mut Gateway,
-    stop: &AtomicBool,
-) -> Result<RunSummary, BenchError> {
-    let limits = &bench.config.limits;
-    // Connect and check both devices before anything moves.
-    if ex.state() == crate::devices::Lifecycle::Disconnected {
-        ex.connect().await?;
-    }
-    if ex.state() == crate::devices::Lifecycle::Connected {
-        ex.arm().await?;
-    }
-    if gw.state() == crate::devices::Lifecycle::Disconnected {
-        gw.connect().await?;
-    }
-    gw.start_streaming(true).await?;
-    // Wait for the stream to flow and note where device time stands.
-    let mut last: Option<Batch> = None;
-    let settle = Instant::now() + Duration::from_millis(100);
-    while Instant::now() < settle || last.is_none() {
-        let deadline = tokio::time::Instant::now() + limits.sample_timeout() * 5;
-        match gw.recv(deadline).await? {
-            Some(b) => last = Some(b),
-            None => {
-                return Err(DeviceError::new(
-                    ErrorKind::Timeout,
-                    "gateway",
-                    "no samples after start",
-                )
-                .into())
-            }
+        ran_before = true;
+        if opts.stop.level() >= StopLevel::Finish && i + 1 < recipe.setpoints.len() {
+            outcome.ended_early = Some(format!("{} after {id}", opts.stop.reason()));
+            break;
         }
     }
-    let dir = out.join(id);
-    let (writer, rec) = RecordWriter::create(&dir, &run_toml(recipe, sp, id))?;
-    ex.start(sp.frequency_hz).await?;
-    let t0 = match &last {
-        Some(b) => b.displacement.last().map_or(0.0, |s| s.0) + b.arrived.elapsed().as_secs_f64(),
-        None => 0.0,
-    };
-    rec.event(0.0, "drive_on", &format!("{} Hz", sp.frequency_hz))?;
-    let period = 1.0 / sp.frequency_hz;
-    let mut acq = Acq {
-        rec: rec.clone(),
-        t0,
-        monitor: AmplitudeMonitor::new((2.0 * period).max(0.02)),
-        last_sample: Instant::now(),
-        last_t: 0.0,
-        heap_acc: (0.0, 0.0, 0),
-        heap_interval_s: bench.config.gateway.heap_interval_ms as f64 * 1e-3,
-        heap_next: 0.0,
-        samples: 0,
-        gaps: 0,
-    };
-    let mut ramp = Ramp::new(limits.ramp_rate_mm_per_s);
-    let mut phase = Phase::RampUp;
-    let mut last_poll = Instant::now();
-    let mut last_heartbeat = Instant::now();
-    let mut measured = None;
-    let mut hold_amplitude = None;
-    let mut seen_skipped = gw.skipped_bytes();
-    let mut seen_reconnects = ex.reconnects();
-    let mut recent: std::collections::VecDeque<(Instant, f64)> = Default::default();
-    let mut next_tick = tokio::time::Instant::now();
-    let result: Result<(), BenchError> = async {
-        loop {
-            next_tick += TICK;
-            loop {
-                match gw.recv(next_tick).await {
-                    Ok(Some(b)) => {
-                        if let Some(trip) = acq.take(&b)? {
-                            return Err(BenchError::Tripped {
-                                run: id.into(),
-                                trip,
-                            });
-                        }
-                    }
-                    Ok(None) => break,
-                    Err(e) if e.kind() == ErrorKind::Disconnected => {
-                        acq.rec
-                            .event(acq.last_t, "gateway_disconnected", &e.to_string())?;
-                        match gw.reconnect().await {
-                            Ok(()) => acq.rec.event(acq.last_t, "gateway_reconnected", "")?,
-                            Err(e) => tracing::warn!("gateway reconnect: {e}"),
-                        }
-                        break;
-                    }
-                    Err(e) => {
-                        return Err(BenchError::Tripped {
-                            run: id.into(),
-                            trip: Trip::Device(e.to_string()),
-                        })
-                    }
-                }
-            }
-            if gw.skipped_bytes() > seen_skipped {
-                let n = gw.skipped_bytes() - seen_skipped;
-                seen_skipped = gw.skipped_bytes();
-                acq.rec.event(
-                    acq.last_t,
-                    "link_noise",
-                    &format!("gateway line: {n} byte(s) discarded by the decoder"),
-                )?;
-            }
-            if ex.reconnects() > seen_reconnects {
-                seen_reconnects = ex.reconnects();
-                acq.rec.event(
-                    acq.last_t,
-                    "exciter_link_recovered",
-                    "Modbus exchange failed and succeeded after reopening the port",
-                )?;
-            }
-            if stop.load(Ordering::SeqCst) {
-                return Err(BenchError::Tripped {
-                    run: id.into(),
-                    trip: Trip::Interrupted,
-                });
-            }
-            let silent = acq.last_sample.elapsed();
-            if silent > limits.sample_timeout() {
-                let trip = Trip::NoSamples {
-                    for_ms: silent.as_millis() as u64,
-                };
-                return Err(BenchError::Tripped {
-                    run: id.into(),
-                    trip,
-                });
-            }
-            if let Some(a) = acq.monitor.amplitude_mm() {
-                measured = Some(a);
-                // The measured amplitude lags the setpoint (exciter response, sensor lag,
-                // the window itself): compare with the highest setpoint of the last 100 ms.
-                let reference = recent
-                    .iter()
-                    .map(|&(_, a)| a)
-                    .fold(ramp.current_mm(), f64::max);
-                let ceiling = limits.amplitude_ceiling_mm(reference);
-                if a > ceiling {
-                    let trip = Trip::OverAmplitude {
-                        measured_mm: a,
-                        ceiling_mm: ceiling,
-                    };
-                    return Err(BenchError::Tripped {
-                        run: id.into(),
-                        trip,
-                    });
-                }
-            }
-            let target = match phase {
-                Phase::RampUp | Phase::Hold { .. } => sp.amplitude_mm,
-                Phase::RampDown => 0.0,
-            };
-            let before = ramp.current_mm();
-            let a = ramp.step(target, TICK);
-            recent.push_back((Instant::now(), a));
-            while recent
-                .front()
-                .is_some_and(|&(t, _)| t.elapsed() > Duration::from_millis(100))
-            {
-                recent.pop_front();
-            }
-            if (a - before).abs() > 0.0 {
-                ex.set_amplitude(a).await?;
-            } else if last_poll.elapsed() >= POLL_EVERY {
-                ex.poll().await.map_err(|e| BenchError::Tripped {
-                    run: id.into(),
-                    trip: Trip::Device(e.to_string()),
-                })?;
-                last_poll = Instant::now();
-            }
-            if last_heartbeat.elapsed() >= Duration::from_millis(500) {
-                let _ = gw.heartbeat(0).await;
-                last_heartbeat = Instant::now();
-            }
-            phase = match phase {
-                Phase::RampUp if ramp.reached(sp.amplitude_mm) => {
-                    acq.rec.event(
-                        acq.last_t,
-                        "ramp_up_done",
-                        &format!("{} mm", sp.amplitude_mm),
-                    )?;
-                    Phase::Hold {
-                        until: Instant::now() + Duration::from_secs_f64(sp.duration_s),
-                    }
-                }
-                Phase::Hold { until } if Instant::now() >= until => {
-                    hold_amplitude = measured;
-                    acq.rec.event(
-                        acq.last_t,
-                        "ramp_down",
-                        &format!("measured amplitude {:.4} mm", measured.unwrap_or(f64::NAN)),
-                    )?;
-                    Phase::RampDown
-                }
-                Phase::RampDown if ramp.reached(0.0) => return Ok(()),
-                p => p,
-            };
-        }
-    }
-    .await;
-    let end = match &result {
-        Ok(()) => {
-            ex.stop().await?;
-            acq.rec.event(acq.last_t, "drive_off", "end of setpoint")
-        }
-        Err(BenchError::Tripped { trip, .. }) => {
-            let stopped = ex.emergency_stop().await;
-            let detail = match &stopped {
-                Ok(()) => format!("{trip}; drive stopped by the host"),
-                Err(e) => {
-                    format!("{trip}; host stop failed ({e}), the box watchdog stops the drive")
-                }
-            };
-            acq.rec.event(acq.last_t, trip.kind(), &detail)?;
-            acq.rec.event(acq.last_t, "estop", &detail)
-        }
-        Err(e) => acq.rec.event(acq.last_t, "error", &e.to_string()),
-    };
-    let (samples, gaps) = (acq.samples, acq.gaps);
-    drop(acq);
-    drop(rec);
-    writer.finish()?;
-    end?;
-    result?;
-    let _ = gw.stop_streaming().await;
-    Ok(RunSummary {
-        id: id.into(),
-        dir,
-        samples,
-        gaps,
-        measured_amplitude_mm: hold_amplitude,
-    })
+    Ok(outcome)
 }

@@ -1,16 +1,24 @@
-//! `vibrotwin bench run` (record a recipe on the bench, or on simulated devices) and
-//! `vibrotwin bench check` (validate run records).
+//! `vibrotwin bench run` (record a recipe on the bench, or on simulated devices; `--dry-run`
+//! makes only the checks before driving), `vibrotwin bench check` (is each record whole
+//! and valid) and `vibrotwin bench plot` (PNGs of records).
 
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use crate::bench::live::{LiveSink, TerminalStatus};
 use crate::bench::simulated::{self, SimOptions};
-use crate::bench::{run_recipe, Bench, Recipe};
+use crate::bench::{
+    dry_run, run_recipe, Bench, FakeOperator, Operator, Recipe, RunOptions, StopControl,
+    TerminalOperator,
+};
 use crate::devices::hev50::Hev50;
 use crate::devices::Exciter;
+use crate::record::check::{check_run, report, run_folders};
+use crate::record::run_toml::fill_height_mm;
+
+/// Where the bench config is looked for when `--bench` is not given.
+pub const BENCH_CONFIG: &str = "configs/devices/bench.toml";
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
@@ -22,18 +30,24 @@ pub struct BenchArgs {
 pub enum BenchCommand {
     /// Run every setpoint of a recipe and write one run record per setpoint.
     Run(RunArgs),
-    /// Validate run record folders against `vibrotwin-run/1` and report gaps.
+    /// Check run records (run folders, or campaign folders of them): complete or how they
+    /// ended, invalid stretches, amplitude against the setpoint. Fails if any is not ok.
     Check { runs: Vec<PathBuf> },
+    /// Write PNGs of run records: displacement zoom, amplitude envelope, heap height.
+    Plot(PlotArgs),
 }
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     #[arg(long)]
     pub recipe: PathBuf,
+    /// The campaign folder: one run folder per setpoint goes into it.
     #[arg(long, default_value = "runs")]
     pub out: PathBuf,
-    #[arg(long, default_value = "configs/devices/bench.toml")]
-    pub bench: PathBuf,
+    /// Bench config; without it `$VIBROTWIN_BENCH`, then `configs/devices/bench.toml` in
+    /// the current folder or above it, then beside the executable or its source tree.
+    #[arg(long)]
+    pub bench: Option<PathBuf>,
     /// Override the exciter port of the bench config.
     #[arg(long)]
     pub exciter_port: Option<String>,
@@ -43,6 +57,28 @@ pub struct RunArgs {
     /// Run against simulated devices started in this process on pty pairs.
     #[arg(long)]
     pub simulate: bool,
+    /// Make only the checks before driving (limits, run ids, output folders, device
+    /// identities) and print the plan and its duration.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Go on with a stopped recipe: setpoints whose folder exists are left out.
+    #[arg(long)]
+    pub resume: bool,
+    /// Show the run live in the rerun viewer (needs a build with `--features rerun`).
+    #[arg(long)]
+    pub viewer: bool,
+    /// No status line on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// Run folders or campaign folders.
+    pub runs: Vec<PathBuf>,
+    /// Folder for the PNGs (one subfolder per run); default: `plots/` in each run folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 impl BenchArgs {
@@ -50,59 +86,125 @@ impl BenchArgs {
         match self.command {
             BenchCommand::Run(a) => a.run(),
             BenchCommand::Check { runs } => check(&runs),
+            BenchCommand::Plot(a) => plot(&a),
         }
     }
 }
 
-fn check(runs: &[PathBuf]) -> anyhow::Result<()> {
-    anyhow::ensure!(!runs.is_empty(), "name at least one run folder");
-    for dir in runs {
-        let r = crate::record::read_run(dir)?;
-        println!(
-            "{}: ok ({}, {} displacement rows, {} heap rows, {} events, {} gap(s))",
-            dir.display(),
-            r.run.run.id,
-            r.displacement.len(),
-            r.heap.len(),
-            r.events.len(),
-            r.gaps.len()
-        );
-        for g in &r.gaps {
-            println!(
-                "  gap in {} (line {}): {:.6} s → {:.6} s",
-                g.file, g.line, g.from_s, g.to_s
-            );
+/// The bench config to use: the one named, or the first found where [`RunArgs::bench`]
+/// says.
+pub fn bench_config(given: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if let Some(p) = given {
+        return Ok(p.to_path_buf());
+    }
+    if let Some(p) = std::env::var_os("VIBROTWIN_BENCH") {
+        return Ok(PathBuf::from(p));
+    }
+    let mut tried = Vec::new();
+    let mut roots: Vec<PathBuf> = Vec::new();
+    if let Ok(cwd) = std::env::current_dir() {
+        roots.extend(cwd.ancestors().map(Path::to_path_buf));
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        roots.extend(exe.ancestors().skip(1).map(Path::to_path_buf));
+    }
+    roots.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")));
+    for r in roots {
+        let p = r.join(BENCH_CONFIG);
+        if p.is_file() {
+            tracing::info!("bench config {}", p.display());
+            return Ok(p);
         }
-        for t in &r.torn {
-            println!(
-                "  {} line {}: `{}` has no newline (a writer stopped mid-row): left out",
-                t.file, t.line, t.text
-            );
+        tried.push(r.display().to_string());
+    }
+    anyhow::bail!(
+        "no bench config: give --bench FILE or set VIBROTWIN_BENCH (looked for {BENCH_CONFIG} in {})",
+        tried.join(", ")
+    )
+}
+
+fn check(paths: &[PathBuf]) -> anyhow::Result<()> {
+    anyhow::ensure!(!paths.is_empty(), "name at least one run or campaign folder");
+    let runs = run_folders(paths).map_err(anyhow::Error::msg)?;
+    let mut bad = 0;
+    for dir in &runs {
+        match crate::record::read_run(dir) {
+            Ok(r) => {
+                let c = check_run(&r);
+                print!("{}", report(dir, &r, &c));
+                if !c.ok() {
+                    bad += 1;
+                }
+            }
+            Err(e) => {
+                println!("{}: NOT OK: unreadable: {e}", dir.display());
+                bad += 1;
+            }
+        }
+    }
+    if runs.len() > 1 {
+        println!("{} of {} run(s) ok", runs.len() - bad, runs.len());
+    }
+    anyhow::ensure!(bad == 0, "{bad} of {} run(s) not ok", runs.len());
+    Ok(())
+}
+
+fn plot(a: &PlotArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(!a.runs.is_empty(), "name at least one run or campaign folder");
+    let runs = run_folders(&a.runs).map_err(anyhow::Error::msg)?;
+    for dir in &runs {
+        let r = crate::record::read_run(dir)?;
+        let out = match &a.out {
+            Some(o) => o.join(&r.run.run.id),
+            None => dir.join("plots"),
+        };
+        for f in crate::bench::plot::plot_run(&r, &out)? {
+            println!("{}", f.display());
         }
     }
     Ok(())
 }
 
+fn live_sinks(a: &RunArgs) -> anyhow::Result<Vec<Box<dyn LiveSink>>> {
+    let mut sinks: Vec<Box<dyn LiveSink>> = Vec::new();
+    if !a.quiet {
+        sinks.push(Box::new(TerminalStatus::default()));
+    }
+    if a.viewer {
+        #[cfg(feature = "rerun")]
+        sinks.push(Box::new(crate::bench::viewer::Viewer::spawn()?));
+        #[cfg(not(feature = "rerun"))]
+        anyhow::bail!("--viewer: this build has no rerun viewer; build with `--features rerun`");
+    }
+    Ok(sinks)
+}
+
 impl RunArgs {
     pub fn run(self) -> anyhow::Result<()> {
-        let mut bench = Bench::load(&self.bench).with_context(|| "loading the bench config")?;
+        let bench_path = bench_config(self.bench.as_deref())?;
+        let mut bench = Bench::load(&bench_path).with_context(|| "loading the bench config")?;
         let recipe = Recipe::load(&self.recipe, &bench.config.limits)
             .with_context(|| "loading the recipe")?;
-        if let Some(p) = self.exciter_port {
+        if let Some(p) = self.exciter_port.clone() {
             bench.config.exciter.port = p;
         }
-        if let Some(p) = self.gateway_port {
+        if let Some(p) = self.gateway_port.clone() {
             bench.config.gateway.port = p;
         }
+        let live = live_sinks(&self)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
             .build()?;
         rt.block_on(async move {
-            let mut _sim_dir: Option<PathBuf> = None;
-            let _sim;
+            let stop = StopControl::new();
+            crate::bench::stop::on_signals(&stop)?;
+            let mut sim_dir: Option<PathBuf> = None;
+            let mut _sim = None;
+            let mut operator: Box<dyn Operator> = Box::new(TerminalOperator);
             if self.simulate {
-                let dir = tempfile_dir()?;
-                let sim = simulated::spawn(&bench.map, &dir, None, None, SimOptions::default())
+                let dir = std::env::temp_dir().join(format!("vibrotwin-sim-{}", std::process::id()));
+                let opts = SimOptions::with_fill(fill_height_mm(&recipe.fill, &recipe.silo));
+                let sim = simulated::spawn(&bench, &dir, None, None, opts)
                     .with_context(|| "starting the simulated devices")?;
                 bench = sim.bench(&bench);
                 eprintln!(
@@ -110,55 +212,84 @@ impl RunArgs {
                     sim.exciter_path.display(),
                     sim.gateway_path.display()
                 );
-                _sim = sim;
-                _sim_dir = Some(dir);
+                operator = Box::new(FakeOperator::new(sim.gateway.clone()));
+                _sim = Some(sim);
+                sim_dir = Some(dir);
             }
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            tokio::spawn(async move {
-                if tokio::signal::ctrl_c().await.is_ok() {
-                    flag.store(true, Ordering::SeqCst);
-                }
-            });
-            let (b, r, out) = (bench.clone(), recipe.clone(), self.out.clone());
-            let task = tokio::spawn(async move { run_recipe(&b, &r, &out, stop).await });
-            let result = task.await;
-            if let Some(dir) = &_sim_dir {
+            let result = self.drive(&bench, &recipe, stop, operator, live).await;
+            drop(_sim);
+            if let Some(dir) = &sim_dir {
                 let _ = std::fs::remove_dir_all(dir);
             }
-            match result {
-                Ok(Ok(runs)) => {
-                    for s in runs {
-                        let a = s
-                            .measured_amplitude_mm
-                            .map_or("-".to_string(), |a| format!("{a:.4} mm"));
-                        println!(
-                            "{}: {} samples, {} gap(s), measured amplitude {a}",
-                            s.dir.display(),
-                            s.samples,
-                            s.gaps
-                        );
-                    }
-                    Ok(())
-                }
-                Ok(Err(e)) => Err(anyhow::Error::new(e).context("bench run stopped")),
-                Err(join) => {
-                    // A panic in the run: stop the drive over a fresh connection.
-                    let mut ex = Hev50::new(
-                        bench.config.exciter.port.clone(),
-                        bench.map.clone(),
-                        bench.config.limits.clone(),
-                    );
-                    let stopped = ex.emergency_stop().await;
-                    anyhow::bail!("bench run panicked ({join}); emergency stop: {stopped:?}")
-                }
-            }
+            result
         })
     }
-}
 
-fn tempfile_dir() -> anyhow::Result<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("vibrotwin-sim-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    Ok(dir)
+    async fn drive(
+        &self,
+        bench: &Bench,
+        recipe: &Recipe,
+        stop: StopControl,
+        operator: Box<dyn Operator>,
+        live: Vec<Box<dyn LiveSink>>,
+    ) -> anyhow::Result<()> {
+        if self.dry_run {
+            let plan = dry_run(bench, recipe, &self.out, self.resume)
+                .await
+                .context("dry run")?;
+            println!(
+                "plan: {} setpoint(s) of {} into {}",
+                plan.setpoints.len(),
+                self.recipe.display(),
+                self.out.display()
+            );
+            print!("{}", plan.describe());
+            println!("all checks passed; nothing was driven");
+            return Ok(());
+        }
+        let opts = RunOptions {
+            stop,
+            operator,
+            live,
+            resume: self.resume,
+            recipe_path: self.recipe.display().to_string(),
+        };
+        let (b, r, out) = (bench.clone(), recipe.clone(), self.out.clone());
+        let task = tokio::spawn(async move { run_recipe(&b, &r, &out, opts).await });
+        match task.await {
+            Ok(Ok(outcome)) => {
+                for s in &outcome.runs {
+                    let a = s
+                        .measured_amplitude_mm
+                        .map_or("-".to_string(), |a| format!("{a:.4} mm"));
+                    println!(
+                        "{}: {} samples, {} gap(s), measured amplitude {a} (as read)",
+                        s.dir.display(),
+                        s.samples,
+                        s.gaps
+                    );
+                }
+                for id in &outcome.skipped {
+                    println!("{id}: recorded before, left as it is");
+                }
+                if let Some(why) = &outcome.ended_early {
+                    println!(
+                        "recipe ended early ({why}); `--resume` goes on with the next setpoint"
+                    );
+                }
+                Ok(())
+            }
+            Ok(Err(e)) => Err(anyhow::Error::new(e).context("bench run stopped")),
+            Err(join) => {
+                // A panic in the run: stop the drive over a fresh connection.
+                let mut ex = Hev50::new(
+                    bench.config.exciter.port.clone(),
+                    bench.map.clone(),
+                    bench.config.limits.clone(),
+                );
+                let stopped = ex.emergency_stop().await;
+                anyhow::bail!("bench run panicked ({join}); emergency stop: {stopped:?}")
+            }
+        }
+    }
 }

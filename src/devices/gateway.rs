@@ -16,6 +16,7 @@ use tokio_serial::SerialStream;
 
 use super::port::{self, Backoff};
 use super::regmap::Parity;
+use super::sensors::{HeapGauge, Laser, GAUGE_CHANNEL, LASER_CHANNEL};
 use super::{DeviceError, ErrorKind, Lifecycle};
 
 const DEV: &str = "gateway";
@@ -27,10 +28,10 @@ pub struct GatewaySettings {
     pub baud_rate: u32,
     pub sample_rate_hz: u32,
     pub timeout: Duration,
-    /// Stream the heap gauge on channel 1 as well.
-    pub heap_channel: bool,
-    /// What the heap gauge reads (mm from its measuring centre) over the empty silo floor.
-    pub heap_empty_reading_mm: f64,
+    /// The laser on channel 0 (scaling from the device map).
+    pub laser: Laser,
+    /// The heap gauge on channel 1, streamed when present.
+    pub heap_gauge: Option<HeapGauge>,
     /// How long a reconnect may keep trying.
     pub reconnect_budget: Duration,
 }
@@ -49,9 +50,15 @@ pub struct LostData {
 pub struct Batch {
     /// (device time s, trough displacement mm)
     pub displacement: Vec<(f64, f64)>,
-    /// (device time s, heap height mm)
+    /// (device time s, heap height mm above the configured empty reading)
     pub heap: Vec<(f64, f64)>,
+    /// The heap gauge's raw counts, one per `heap` row.
+    pub heap_counts: Vec<u16>,
+    /// The block's flags as the gateway sent them.
     pub flags: StatusFlags,
+    /// Per channel: some sample sat at a rail of the ADC (count 0 or full scale), so the
+    /// reading is clipped whether or not the gateway flagged it.
+    pub at_rail: [bool; 2],
     pub lost: Option<LostData>,
     pub arrived: Instant,
 }
@@ -62,6 +69,14 @@ enum Incoming {
     /// A frame and the garbage bytes the decoder skipped before it.
     Frame(Frame, usize),
     Closed(String),
+}
+
+/// The gauge's calibration; without a gauge the map's default (never used).
+fn gauge_calibration(s: &GatewaySettings, adc_bits: u8, full_scale_volts: f32) -> Calibration {
+    match &s.heap_gauge {
+        Some(g) => g.calibration(adc_bits, full_scale_volts),
+        None => Calibration::hg_c1100(adc_bits, full_scale_volts),
+    }
 }
 
 pub struct Gateway {
@@ -82,6 +97,7 @@ pub struct Gateway {
 
 impl Gateway {
     pub fn new(s: GatewaySettings) -> Self {
+        let cal = [s.laser.calibration(12, 5.0), gauge_calibration(&s, 12, 5.0)];
         Self {
             s,
             writer: None,
@@ -89,10 +105,7 @@ impl Gateway {
             reader: None,
             seq: 0,
             info: None,
-            cal: [
-                Calibration::hg_c1030_default(),
-                Calibration::hg_c1100(12, 5.0),
-            ],
+            cal,
             pending: VecDeque::new(),
             last_dev_seq: None,
             last_sample_ns: None,
@@ -173,8 +186,8 @@ impl Gateway {
             Message::HelloAck(info) if info.protocol_version == PROTOCOL_VERSION => {
                 let fs = info.full_scale_volts();
                 self.cal = [
-                    Calibration::hg_c1030(info.adc_bits, fs),
-                    Calibration::hg_c1100(info.adc_bits, fs),
+                    self.s.laser.calibration(info.adc_bits, fs),
+                    gauge_calibration(&self.s, info.adc_bits, fs),
                 ];
                 self.info = Some(info);
                 self.state = Lifecycle::Connected;
@@ -252,6 +265,7 @@ impl Gateway {
             };
             match item.message {
                 Message::HelloAck(_) => return Ok(item.message),
+                Message::HeartbeatReply(r) if r.in_reply_to == seq => return Ok(item.message),
                 Message::Ack { in_reply_to } | Message::Nack { in_reply_to, .. }
                     if in_reply_to == seq =>
                 {
@@ -303,7 +317,11 @@ impl Gateway {
         if tare {
             self.command(Command::Zero { channel: 0 }).await?;
         }
-        let mask = if self.s.heap_channel { 0b11 } else { 0b01 };
+        let mask = if self.s.heap_gauge.is_some() {
+            0b11
+        } else {
+            0b01
+        };
         self.command(Command::StartStreaming { channel_mask: mask })
             .await?;
         self.state = Lifecycle::Armed;
@@ -321,6 +339,27 @@ impl Gateway {
         self.send(Message::Command(Command::Heartbeat { host_time_us }))
             .await
             .map(|_| ())
+    }
+
+    /// Asks the gateway for its status (a heartbeat and its reply): its flags, its clock
+    /// and whether it streams.
+    pub async fn status(&mut self) -> Result<firmware_protocol::HeartbeatReply, DeviceError> {
+        let seq = self
+            .send(Message::Command(Command::Heartbeat { host_time_us: 0 }))
+            .await?;
+        match self.wait_reply(seq, "heartbeat").await? {
+            Message::HeartbeatReply(r) => Ok(r),
+            other => Err(DeviceError::new(
+                ErrorKind::Protocol,
+                DEV,
+                format!("unexpected reply to a heartbeat: {other:?}"),
+            )),
+        }
+    }
+
+    /// The channel calibrations in use (from the device map and the handshake).
+    pub fn calibrations(&self) -> [Calibration; 2] {
+        self.cal
     }
 
     /// Reconnects with backoff and restarts streaming without a new tare.
@@ -403,29 +442,34 @@ impl Gateway {
         }
         self.last_sample_ns = Some(b.sample_time_ns(n - 1));
         let t = |i: usize| b.sample_time_ns(i) as f64 * 1e-9;
-        let displacement = match b.channel_counts(0) {
-            Some(c) => c
-                .enumerate()
-                .map(|(i, v)| (t(i), f64::from(self.cal[0].counts_to_mm(v))))
-                .collect(),
+        let mut at_rail = [false; 2];
+        let displacement = match b.channel_counts(LASER_CHANNEL) {
+            Some(c) => {
+                let cal = self.cal[0];
+                c.enumerate()
+                    .map(|(i, v)| {
+                        at_rail[0] |= v == 0 || v >= cal.max_count;
+                        (t(i), f64::from(cal.counts_to_mm(v)))
+                    })
+                    .collect()
+            }
             None => Vec::new(),
         };
-        let heap = match b.channel_counts(1) {
-            Some(c) => c
-                .enumerate()
-                .map(|(i, v)| {
-                    (
-                        t(i),
-                        self.s.heap_empty_reading_mm - f64::from(self.cal[1].counts_to_mm(v)),
-                    )
-                })
-                .collect(),
-            None => Vec::new(),
-        };
+        let (mut heap, mut heap_counts) = (Vec::new(), Vec::new());
+        if let (Some(c), Some(g)) = (b.channel_counts(GAUGE_CHANNEL), &self.s.heap_gauge) {
+            let cal = self.cal[1];
+            for (i, v) in c.enumerate() {
+                at_rail[1] |= v == 0 || v >= cal.max_count;
+                heap.push((t(i), g.height_mm(f64::from(cal.counts_to_mm(v)))));
+                heap_counts.push(v);
+            }
+        }
         Ok(Batch {
             displacement,
             heap,
+            heap_counts,
             flags: b.status(),
+            at_rail,
             lost,
             arrived: Instant::now(),
         })

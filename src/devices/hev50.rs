@@ -25,6 +25,16 @@ pub struct Hev50 {
     /// How long one exchange may spend reconnecting before it gives up.
     reconnect_budget: Duration,
     reconnects: u32,
+    /// A run command may have reached the box and no stop has been acknowledged since.
+    drive_commanded: bool,
+}
+
+/// What the box says it is (from the map's optional identity registers).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct BoxIdentity {
+    /// `major.minor`, or `None` where the map has no firmware register.
+    pub firmware: Option<String>,
+    pub device_id: Option<u16>,
 }
 
 impl Hev50 {
@@ -40,7 +50,31 @@ impl Hev50 {
             frequency_hz: 0.0,
             reconnect_budget,
             reconnects: 0,
+            drive_commanded: false,
         }
+    }
+
+    pub fn port(&self) -> &str {
+        &self.path
+    }
+
+    /// Whether the drive may be on: a run command was sent and no stop acknowledged
+    /// since. Nothing to stop otherwise (e.g. when the port never opened).
+    pub fn drive_may_be_on(&self) -> bool {
+        self.drive_commanded
+    }
+
+    /// Reads the identity registers the map has.
+    pub async fn identify(&mut self) -> Result<BoxIdentity, DeviceError> {
+        let mut id = BoxIdentity::default();
+        if let Some(r) = self.map.firmware_version.clone() {
+            let v = self.read("read firmware version", r.table, r.address).await?;
+            id.firmware = Some(format!("{}.{}", v >> 8, v & 0xff));
+        }
+        if let Some(r) = self.map.device_id.clone() {
+            id.device_id = Some(self.read("read device id", r.table, r.address).await?);
+        }
+        Ok(id)
     }
 
     /// How many times the link was reopened after a failure.
@@ -298,6 +332,7 @@ impl Exciter for Hev50 {
             .await?;
         self.write_amplitude(0.0).await?;
         let run = self.map.run.clone();
+        self.drive_commanded = true;
         self.write("write run", run.address, run.run_value).await?;
         self.frequency_hz = frequency_hz;
         self.state = Lifecycle::Driving;
@@ -351,6 +386,7 @@ impl Exciter for Hev50 {
         let run = self.map.run.clone();
         self.write("write stop", run.address, run.stop_value)
             .await?;
+        self.drive_commanded = false;
         self.state = Lifecycle::Armed;
         Ok(())
     }
@@ -362,6 +398,9 @@ impl Exciter for Hev50 {
         let zero = self.write_amplitude(0.0).await;
         if self.state == Lifecycle::Driving {
             self.state = Lifecycle::Connected;
+        }
+        if stop.is_ok() {
+            self.drive_commanded = false;
         }
         stop.and(zero)
     }

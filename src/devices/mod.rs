@@ -1,6 +1,7 @@
 //! Device layer: traits for the exciter and the measurement sources, the drivers that
-//! speak to the real bench over serial lines, and simulated devices that speak the same
-//! bytes over pseudo-terminals.
+//! speak to the real bench over serial lines, and fake (simulated) devices that speak the
+//! same bytes over pseudo-terminals (`fake`, so as not to be confused with the DEM engine,
+//! the `sim` crate).
 //!
 //! Lifecycle (ros2_control habit): `Disconnected → Connected → Armed → Driving`. Only an
 //! armed device may start driving, and only a driving one accepts amplitude setpoints;
@@ -8,11 +9,12 @@
 
 pub mod config;
 pub mod error;
+pub mod fake;
 pub mod gateway;
 pub mod hev50;
 pub mod port;
 pub mod regmap;
-pub mod sim;
+pub mod sensors;
 
 pub use error::{DeviceError, ErrorKind};
 

@@ -86,6 +86,13 @@ pub struct RegisterMap {
     pub status: StatusRegister,
     pub fault_code: CodeRegister,
     pub drive_current: ValueRegister,
+    /// The box's firmware version, high byte major, low byte minor (optional: not every
+    /// box has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub firmware_version: Option<CodeRegister>,
+    /// The box's serial number or device id (optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub device_id: Option<CodeRegister>,
 }
 
 /// The register map shipped in `configs/devices/hev50.toml`, for the simulated box and tests.
@@ -209,7 +216,7 @@ impl RegisterMap {
 
     /// All registers as (field name, table, address), for overlap checks and the simulator.
     pub fn registers(&self) -> Vec<(&'static str, Table, u16)> {
-        vec![
+        let mut regs = vec![
             (
                 "frequency_setpoint",
                 Table::Holding,
@@ -233,7 +240,16 @@ impl RegisterMap {
                 self.drive_current.table,
                 self.drive_current.address,
             ),
-        ]
+        ];
+        for (name, reg) in [
+            ("firmware_version", &self.firmware_version),
+            ("device_id", &self.device_id),
+        ] {
+            if let Some(r) = reg {
+                regs.push((name, r.table, r.address));
+            }
+        }
+        regs
     }
 
     fn check_overlaps(&self, path: &Path) -> Result<(), ConfigError> {

@@ -1,6 +1,7 @@
 //! Run records (`vibrotwin-run/1`): the crash-safe writer the bench records with, and the
 //! validating reader the twin and diagnosis load runs with.
 
+pub mod check;
 pub mod reader;
 pub mod run_toml;
 pub mod writer;

@@ -76,6 +76,8 @@ pub struct RunRecord {
     pub displacement: Vec<(f64, f64)>,
     pub heap: Vec<(f64, f64)>,
     pub events: Vec<Event>,
+    /// Whether the folder has an `events.csv` (the format lets it be left out).
+    pub events_file: bool,
     pub gaps: Vec<Gap>,
     /// Last lines left out for want of a newline (at most one a file).
     pub torn: Vec<Torn>,
@@ -94,7 +96,8 @@ pub fn read_run(dir: &Path) -> Result<RunRecord, ReadError> {
     let mut lines = |file: &'static str| complete_lines(dir, file, &mut torn);
     let displacement = read_series(&lines("displacement.csv")?, super::DISPLACEMENT_HEADER)?;
     let heap = read_series(&lines("heap.csv")?, super::HEAP_HEADER)?;
-    let events = if dir.join("events.csv").exists() {
+    let events_file = dir.join("events.csv").exists();
+    let events = if events_file {
         read_events(&lines("events.csv")?)?
     } else {
         Vec::new()
@@ -113,6 +116,7 @@ pub fn read_run(dir: &Path) -> Result<RunRecord, ReadError> {
         displacement: displacement.into_iter().map(|(_, t, v)| (t, v)).collect(),
         heap: heap.into_iter().map(|(_, t, v)| (t, v)).collect(),
         events,
+        events_file,
         gaps,
         torn,
     })

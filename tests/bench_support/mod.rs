@@ -6,20 +6,22 @@ use std::time::{Duration, Instant};
 
 use vibrotwin::bench::config::{Recipe, Setpoint};
 use vibrotwin::bench::simulated::{self, SimBench, SimOptions};
-use vibrotwin::bench::Bench;
+use vibrotwin::bench::{run_recipe, Bench, BenchError, FakeOperator, RecipeOutcome, RunOptions};
+
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
 
 pub fn bench_template() -> Bench {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut b =
-        Bench::load(&root.join("configs/devices/bench.toml")).expect("shipped bench config");
+        Bench::load(&root().join("configs/devices/bench.toml")).expect("shipped bench config");
     b.config.limits.ramp_rate_mm_per_s = 2.0; // 0.3 mm in 150 ms: short tests
     b
 }
 
 pub fn recipe(setpoints: &[(f64, f64, f64)]) -> Recipe {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let limits = bench_template().config.limits;
-    let mut r = Recipe::load(&root.join("configs/recipes/quick.toml"), &limits).expect("recipe");
+    let mut r = Recipe::load(&root().join("configs/recipes/quick.toml"), &limits).expect("recipe");
     r.id_prefix = "test".into();
     r.setpoints = setpoints
         .iter()
@@ -33,10 +35,29 @@ pub fn recipe(setpoints: &[(f64, f64, f64)]) -> Recipe {
 }
 
 pub fn sim(dir: &Path) -> (SimBench, Bench) {
+    sim_with(dir, SimOptions::default())
+}
+
+pub fn sim_with(dir: &Path, opts: SimOptions) -> (SimBench, Bench) {
     let t = bench_template();
-    let sim = simulated::spawn(&t.map, dir, None, None, SimOptions::default()).expect("sim");
+    let sim = simulated::spawn(&t, dir, None, None, opts).expect("sim");
     let b = sim.bench(&t);
     (sim, b)
+}
+
+/// Options with the simulated operator of `sim` and no live sinks.
+pub fn options(sim: &SimBench) -> RunOptions {
+    RunOptions::new(Box::new(FakeOperator::new(sim.gateway.clone())))
+}
+
+/// Runs `recipe` with default options.
+pub async fn run(
+    sim: &SimBench,
+    bench: &Bench,
+    recipe: &Recipe,
+    out: &Path,
+) -> Result<RecipeOutcome, BenchError> {
+    run_recipe(bench, recipe, out, options(sim)).await
 }
 
 /// Waits (up to `limit`) until the simulated box drives; returns when it started.

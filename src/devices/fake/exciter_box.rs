@@ -21,6 +21,9 @@ use crate::devices::regmap::{RegisterMap, Table};
 pub const FAULT_WATCHDOG: u16 = 0x0010;
 /// Time constant of the exciter's amplitude response to a setpoint change.
 pub const RESPONSE_TAU: Duration = Duration::from_millis(20);
+/// What the fake box reports in its identity registers: firmware 1.2, serial 20560.
+pub const FIRMWARE_VERSION: u16 = 0x0102;
+pub const DEVICE_ID: u16 = 20_560;
 /// How long the box stays silent while it reboots.
 pub const BOOT_TIME: Duration = Duration::from_millis(150);
 
@@ -236,6 +239,8 @@ fn read_reg(
                 | bit(st.watchdog_tripped, s.watchdog_bit)
         }
         "fault_code" => st.fault_code,
+        "firmware_version" => FIRMWARE_VERSION,
+        "device_id" => DEVICE_ID,
         // A coil current roughly proportional to the force amplitude, m A ω².
         "drive_current" => {
             let w = 2.0 * std::f64::consts::PI * st.frequency_hz;

@@ -17,8 +17,15 @@ pub trait MotionTruth: Send {
 }
 
 /// True heap height in the silo above its empty floor.
+///
+/// Object-safe (the fake gateway holds a `Box<dyn HeapTruth>`), so a DEM-driven source
+/// can stand in for the model.
 pub trait HeapTruth: Send {
+    /// Called with increasing `t_s` (device time in seconds).
     fn h_mm(&mut self, t_s: f64, drive: DriveNow) -> f64;
+    /// The operator emptied the silo and poured the fill back onto the trough; a source
+    /// that cannot (a recording) keeps going.
+    fn empty(&mut self) {}
 }
 
 /// x = A sin φ with φ integrated from the (possibly changing) frequency, plus an optional
@@ -55,13 +62,18 @@ impl MotionTruth for Harmonic {
 }
 
 /// Heap model: beads arrive after a transport delay at a rate that grows with how far
-/// the peak acceleration exceeds gravity's normal component (no transport below it).
+/// the peak acceleration exceeds gravity's normal component (no transport below it), and
+/// that falls as the fill runs out: dh/dt = gain (Γ − 1) (1 − h / capacity), so the heap
+/// never outgrows what the fill can make.
 #[derive(Debug, Clone)]
 pub struct SimpleHeap {
-    /// Height gain in mm/s per unit of (Γ − 1), Γ = Aω²/(g cos θ).
+    /// Height gain in mm/s per unit of (Γ − 1), Γ = Aω²/(g cos θ), with a full trough.
     pub gain_mm_per_s: f64,
     pub inclination_deg: f64,
     pub delay_s: f64,
+    /// The height the whole fill makes in the silo, V_tot / (π d0² / 4); `None`: no limit
+    /// (a fill that never runs out, to drive the gauge to its range).
+    pub capacity_mm: Option<f64>,
     h_mm: f64,
     last_t: Option<f64>,
     history: std::collections::VecDeque<(f64, f64)>,
@@ -73,10 +85,17 @@ impl SimpleHeap {
             gain_mm_per_s,
             inclination_deg,
             delay_s,
+            capacity_mm: None,
             h_mm: 0.0,
             last_t: None,
             history: Default::default(),
         }
+    }
+
+    /// The same model with a fill that makes at most `capacity_mm` of heap.
+    pub fn with_capacity(mut self, capacity_mm: f64) -> Self {
+        self.capacity_mm = Some(capacity_mm);
+        self
     }
 }
 
@@ -99,8 +118,18 @@ impl HeapTruth for SimpleHeap {
         }
         let dt = self.last_t.map_or(0.0, |t0| t_s - t0);
         self.last_t = Some(t_s);
-        self.h_mm += delayed * dt;
+        let left = match self.capacity_mm {
+            Some(c) if c > 0.0 => (1.0 - self.h_mm / c).max(0.0),
+            Some(_) => 0.0,
+            None => 1.0,
+        };
+        self.h_mm += delayed * left * dt;
         self.h_mm
+    }
+
+    fn empty(&mut self) {
+        self.h_mm = 0.0;
+        self.history.clear();
     }
 }
 
@@ -151,5 +180,28 @@ impl MotionTruth for Playback {
 impl HeapTruth for Playback {
     fn h_mm(&mut self, t_s: f64, _: DriveNow) -> f64 {
         self.at(t_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_heap_approaches_what_the_fill_makes_and_starts_again_when_emptied() {
+        let mut h = SimpleHeap::new(2.0, 10.0, 0.0).with_capacity(24.0);
+        let d = DriveNow {
+            amplitude_mm: 0.3,
+            frequency_hz: 50.0,
+        };
+        let mut last = 0.0;
+        for i in 0..=60_000 {
+            last = h.h_mm(f64::from(i) * 1e-3, d);
+            assert!(last <= 24.0);
+        }
+        // rate 2 (Γ − 1) ≈ 4.1 mm/s at 0.3 mm, 50 Hz: e-folding in ~6 s, so 60 s is full
+        assert!(last > 23.9, "{last}");
+        h.empty();
+        assert!(h.h_mm(60.001, d) < 1e-3);
     }
 }

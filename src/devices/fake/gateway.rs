@@ -17,22 +17,18 @@ use super::exciter_box::BoxState;
 use super::faults::{Fault, Rng};
 use super::port::{is_no_peer, SimPort};
 use super::truth::{DriveNow, HeapTruth, MotionTruth};
+use crate::devices::sensors::{HeapGauge, Laser};
 
 pub const ADC_BITS: u8 = 12;
 pub const FULL_SCALE_MV: u16 = 5000;
 pub const MAX_RATE_HZ: u32 = 20_000;
-/// HG-C1030 response time setting modelled as a first-order lag.
-pub const SENSOR_LAG_S: f64 = 1.5e-3;
+/// What the fake gateway says it is in its handshake.
+pub const FIRMWARE_VERSION: [u8; 3] = [0, 1, 0];
+pub const DEVICE_ID: u32 = 0x5151;
 /// Sensor noise (1 σ); the HG-C1030's repeatability is 10 µm.
 pub const SENSOR_NOISE_MM: f64 = 0.004;
-
-/// Channel calibrations of the simulated (and reference) gateway.
-pub fn calibrations() -> [Calibration; 2] {
-    [
-        Calibration::hg_c1030(ADC_BITS, 5.0),
-        Calibration::hg_c1100(ADC_BITS, 5.0),
-    ]
-}
+/// Heap gauge noise (1 σ).
+pub const GAUGE_NOISE_MM: f64 = 0.05;
 
 /// Heap gauge geometry: the gauge reads +`HEAP_EMPTY_MM` (far end) over an empty silo, and
 /// less as the heap rises towards it.
@@ -44,17 +40,33 @@ pub struct GatewaySetup {
     /// The exciter whose motion the laser sees.
     pub drive: Arc<Mutex<BoxState>>,
     pub seed: u64,
+    /// The laser as the device map describes it: its scaling, response lag and gain
+    /// are what this gateway's channel 0 does to the true motion.
+    pub laser: Laser,
+    /// The heap gauge's scaling (its empty reading is the fake's own, `HEAP_EMPTY_MM`).
+    pub gauge: HeapGauge,
+}
+
+/// What can be done to the fake gateway from outside: a fault, or the operator's hands.
+enum Control {
+    Fault(Fault),
+    EmptySilo,
 }
 
 #[derive(Clone)]
 pub struct GatewayHandle {
-    faults: mpsc::UnboundedSender<Fault>,
+    control: mpsc::UnboundedSender<Control>,
     host_path: String,
 }
 
 impl GatewayHandle {
     pub fn inject(&self, f: Fault) {
-        let _ = self.faults.send(f);
+        let _ = self.control.send(Control::Fault(f));
+    }
+
+    /// The simulated operator empties the silo and pours the fill again.
+    pub fn empty_silo(&self) {
+        let _ = self.control.send(Control::EmptySilo);
     }
 
     pub fn host_path(&self) -> String {
@@ -67,7 +79,7 @@ pub fn spawn(port: SimPort, setup: GatewaySetup) -> GatewayHandle {
     let host_path = port.host_path();
     tokio::spawn(Device::new(setup).run(port, rx));
     GatewayHandle {
-        faults: tx,
+        control: tx,
         host_path,
     }
 }
@@ -83,7 +95,7 @@ struct Device {
     stream_start: bool,
     lag_x: f64,
     zero_counts: [Option<u16>; 2],
-    alarm_until: Option<Instant>,
+    alarm_until: [Option<Instant>; 2],
     stall_until: Option<Instant>,
     last_host_frame: Instant,
     garbage: usize,
@@ -105,7 +117,7 @@ impl Device {
             stream_start: false,
             lag_x: 0.0,
             zero_counts: [None; 2],
-            alarm_until: None,
+            alarm_until: [None; 2],
             stall_until: None,
             last_host_frame: now,
             garbage: 0,
@@ -132,7 +144,15 @@ impl Device {
         1_000_000_000 / u64::from(self.rate_hz.max(1))
     }
 
-    async fn run(mut self, mut port: SimPort, mut faults: mpsc::UnboundedReceiver<Fault>) {
+    fn calibrations(&self) -> [Calibration; 2] {
+        let fs = f32::from(FULL_SCALE_MV) / 1000.0;
+        [
+            self.setup.laser.calibration(ADC_BITS, fs),
+            self.setup.gauge.calibration(ADC_BITS, fs),
+        ]
+    }
+
+    async fn run(mut self, mut port: SimPort, mut faults: mpsc::UnboundedReceiver<Control>) {
         let mut decoder = Decoder::<MAX_FRAME_LEN>::new();
         let mut buf = [0u8; 256];
         let mut tick = tokio::time::interval(Duration::from_millis(2));
@@ -166,7 +186,8 @@ impl Device {
                 _ = tick.tick() => self.sample(&mut out),
                 f = faults.recv() => match f {
                     None => return,
-                    Some(Fault::Disconnect { for_ms }) => {
+                    Some(Control::EmptySilo) => self.setup.heap.empty(),
+                    Some(Control::Fault(Fault::Disconnect { for_ms })) => {
                         port.close();
                         tokio::time::sleep(Fault::duration(for_ms)).await;
                         if let Err(e) = port.reopen() {
@@ -174,16 +195,29 @@ impl Device {
                         }
                         continue;
                     }
-                    Some(Fault::Garbage { bytes }) => self.garbage = bytes,
-                    Some(Fault::CorruptCrc) => self.corrupt += 1,
-                    Some(Fault::Stall { for_ms }) => self.stall_until = Some(Instant::now() + Fault::duration(for_ms)),
-                    Some(Fault::Reboot) => self.reboot(),
-                    Some(Fault::SensorAlarm { for_ms }) => self.alarm_until = Some(Instant::now() + Fault::duration(for_ms)),
+                    Some(Control::Fault(f)) => self.fault(f),
                 },
             }
             if !out.is_empty() {
                 if let Some(s) = port.stream() {
                     let _ = s.write_all(&out).await;
+                }
+            }
+        }
+    }
+
+    fn fault(&mut self, f: Fault) {
+        let now = Instant::now();
+        match f {
+            // Handled in the loop: it closes and reopens the line.
+            Fault::Disconnect { .. } => {}
+            Fault::Garbage { bytes } => self.garbage = bytes,
+            Fault::CorruptCrc => self.corrupt += 1,
+            Fault::Stall { for_ms } => self.stall_until = Some(now + Fault::duration(for_ms)),
+            Fault::Reboot => self.reboot(),
+            Fault::SensorAlarm { channel, for_ms } => {
+                if let Some(a) = self.alarm_until.get_mut(usize::from(channel)) {
+                    *a = Some(now + Fault::duration(for_ms));
                 }
             }
         }
@@ -226,8 +260,8 @@ impl Device {
             Message::Hello { protocol_version } if protocol_version == PROTOCOL_VERSION => {
                 Message::HelloAck(DeviceInfo {
                     protocol_version: PROTOCOL_VERSION,
-                    firmware_version: [0, 1, 0],
-                    device_id: 0x5151,
+                    firmware_version: FIRMWARE_VERSION,
+                    device_id: DEVICE_ID,
                     channel_count: 2,
                     adc_bits: ADC_BITS,
                     full_scale_mv: FULL_SCALE_MV,
@@ -263,7 +297,7 @@ impl Device {
             }
             Message::Command(Command::Zero { channel }) if channel < 2 => {
                 let t = self.now_us() as f64 * 1e-6;
-                let raw = self.raw_counts(t);
+                let (raw, _) = self.raw_counts(t);
                 self.zero_counts[channel as usize] = Some(raw[channel as usize]);
                 ack
             }
@@ -273,7 +307,7 @@ impl Device {
                     in_reply_to: id,
                     host_time_us,
                     device_time_us: self.now_us(),
-                    status: self.flags(false),
+                    status: self.flags([false; 2]),
                     streaming: self.streaming.is_some(),
                 })
             }
@@ -290,23 +324,34 @@ impl Device {
         }
     }
 
-    /// Both channels' ADC counts at device time `t`, before any tare; channel 0 reads the
-    /// lagged laser state, so call this after stepping the lag.
-    fn raw_counts(&mut self, t: f64) -> [u16; 2] {
-        let [c0, c1] = calibrations();
+    /// Both channels' ADC counts at device time `t`, before any tare, and whether each
+    /// reading lies outside its sensor's range (where the output is pinned at a rail).
+    /// Channel 0 reads the lagged laser state, so call this after stepping the lag.
+    fn raw_counts(&mut self, t: f64) -> ([u16; 2], [bool; 2]) {
+        let [c0, c1] = self.calibrations();
         let h = self.setup.heap.h_mm(t, self.drive());
-        let x = self.lag_x + SENSOR_NOISE_MM * self.rng.normal();
-        let gauge = HEAP_EMPTY_MM - h + 0.05 * self.rng.normal();
-        [c0.mm_to_counts(x as f32), c1.mm_to_counts(gauge as f32)]
+        let x = self.setup.laser.gain * self.lag_x + SENSOR_NOISE_MM * self.rng.normal();
+        let gauge = HEAP_EMPTY_MM - h + GAUGE_NOISE_MM * self.rng.normal();
+        let outside = |c: &Calibration, v: f64| {
+            let (lo, hi) = c.range_mm();
+            !(f64::from(lo)..=f64::from(hi)).contains(&v)
+        };
+        (
+            [c0.mm_to_counts(x as f32), c1.mm_to_counts(gauge as f32)],
+            [outside(&c0, x), outside(&c1, gauge)],
+        )
     }
 
-    fn flags(&self, out_of_range: bool) -> StatusFlags {
+    fn flags(&self, out_of_range: [bool; 2]) -> StatusFlags {
         let mut f = StatusFlags::EMPTY;
-        if self.alarm_until.is_some_and(|t| Instant::now() < t) {
-            f = f.union(StatusFlags::sensor_alarm(0));
-        }
-        if out_of_range {
-            f = f.union(StatusFlags::out_of_range(0));
+        let now = Instant::now();
+        for ch in 0..2u8 {
+            if self.alarm_until[usize::from(ch)].is_some_and(|t| now < t) {
+                f = f.union(StatusFlags::sensor_alarm(ch));
+            }
+            if out_of_range[usize::from(ch)] {
+                f = f.union(StatusFlags::out_of_range(ch));
+            }
         }
         f
     }
@@ -324,30 +369,35 @@ impl Device {
             ((2_000_000 / interval) as usize).clamp(1, firmware_protocol::MAX_SAMPLES_PER_BLOCK);
         let channels: Vec<usize> = (0..2).filter(|c| mask & (1 << c) != 0).collect();
         let now_ns = self.now_us() * 1000;
-        let [c0, _] = calibrations();
-        let (lo, hi) = c0.range_mm();
+        let cals = self.calibrations();
+        let tau = self.setup.laser.response_time_constant_s;
         while (self.next_sample + per_block as u64) * interval <= now_ns {
             let first = self.next_sample;
             let mut counts = Vec::with_capacity(per_block * channels.len());
-            let mut oor = false;
+            let mut oor = [false; 2];
             for k in 0..per_block as u64 {
                 let t = ((first + k) * interval) as f64 * 1e-9;
                 let x = self.setup.motion.x_mm(t, self.drive());
                 // First-order sensor lag, stepped at the sample interval.
-                let a = 1.0 - (-(interval as f64 * 1e-9) / SENSOR_LAG_S).exp();
+                let a = if tau > 0.0 {
+                    1.0 - (-(interval as f64 * 1e-9) / tau).exp()
+                } else {
+                    1.0
+                };
                 self.lag_x += (x - self.lag_x) * a;
-                let raw = self.raw_counts(t);
+                let (raw, outside) = self.raw_counts(t);
                 for &c in &channels {
                     let mut v = raw[c];
                     if let Some(z) = self.zero_counts[c] {
                         // Tare: the zero reading becomes the measuring centre's count.
-                        let centre = i32::from(calibrations()[c].mm_to_counts(0.0));
-                        v = (i32::from(v) - i32::from(z) + centre).clamp(0, i32::from(u16::MAX))
-                            as u16;
+                        let cal = cals[c];
+                        let centre = i32::from(cal.mm_to_counts(0.0));
+                        v = (i32::from(v) - i32::from(z) + centre)
+                            .clamp(0, i32::from(cal.max_count)) as u16;
                     }
                     counts.push(v);
+                    oor[c] |= outside[c];
                 }
-                oor |= !(f64::from(lo)..=f64::from(hi)).contains(&self.lag_x);
             }
             self.next_sample += per_block as u64;
             let mut flags = self.flags(oor);
