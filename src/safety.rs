@@ -91,12 +91,7 @@ pub fn peak_acceleration_m_s2(amplitude_mm: f64, frequency_hz: f64) -> f64 {
 impl Limits {
     /// Checks every limit's range; a config loader names the file around the error.
     pub fn validate(&self) -> Result<(), InvalidLimit> {
-        check_range(
-            "limits.max_amplitude_mm",
-            self.max_amplitude_mm,
-            0.0,
-            10.0,
-        )?;
+        check_range("limits.max_amplitude_mm", self.max_amplitude_mm, 0.0, 10.0)?;
         check_range(
             "limits.min_frequency_hz",
             self.min_frequency_hz,
@@ -227,9 +222,16 @@ impl Ramp {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Trip {
     /// The sensor on `channel` raised its alarm (the laser's alarm stops the drive).
-    SensorAlarm { channel: u8 },
-    NoSamples { for_ms: u64 },
-    OverAmplitude { measured_mm: f64, ceiling_mm: f64 },
+    SensorAlarm {
+        channel: u8,
+    },
+    NoSamples {
+        for_ms: u64,
+    },
+    OverAmplitude {
+        measured_mm: f64,
+        ceiling_mm: f64,
+    },
     /// An immediate stop was asked for: a second Ctrl-C, SIGTERM, SIGHUP (named).
     Interrupted(String),
     Panic(String),

@@ -33,7 +33,16 @@ fn a_dry_run_checks_everything_drives_nothing_and_finds_the_bench_from_anywhere(
     // No --bench, run from a folder that has no configs/: the default is found.
     let o = vibrotwin(
         dir.path(),
-        &["bench", "run", "--dry-run", "--simulate", "--recipe", recipe, "--out", "c"],
+        &[
+            "bench",
+            "run",
+            "--dry-run",
+            "--simulate",
+            "--recipe",
+            recipe,
+            "--out",
+            "c",
+        ],
     );
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
@@ -57,7 +66,16 @@ fn a_dry_run_checks_everything_drives_nothing_and_finds_the_bench_from_anywhere(
     std::fs::create_dir_all(dir.path().join("c/paper-A0.40_f50")).expect("mkdir");
     let o = vibrotwin(
         dir.path(),
-        &["bench", "run", "--dry-run", "--simulate", "--recipe", recipe, "--out", "c"],
+        &[
+            "bench",
+            "run",
+            "--dry-run",
+            "--simulate",
+            "--recipe",
+            recipe,
+            "--out",
+            "c",
+        ],
     );
     let (_, err) = text(&o);
     assert!(!o.status.success());
@@ -65,7 +83,17 @@ fn a_dry_run_checks_everything_drives_nothing_and_finds_the_bench_from_anywhere(
     // With --resume it is left out of the plan instead.
     let o = vibrotwin(
         dir.path(),
-        &["bench", "run", "--dry-run", "--resume", "--simulate", "--recipe", recipe, "--out", "c"],
+        &[
+            "bench",
+            "run",
+            "--dry-run",
+            "--resume",
+            "--simulate",
+            "--recipe",
+            recipe,
+            "--out",
+            "c",
+        ],
     );
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
@@ -82,9 +110,13 @@ fn a_port_that_does_not_exist_is_an_open_error_and_no_emergency_stop() {
             "bench",
             "run",
             "--recipe",
-            root.join("configs/recipes/quick.toml").to_str().expect("utf-8"),
+            root.join("configs/recipes/quick.toml")
+                .to_str()
+                .expect("utf-8"),
             "--bench",
-            root.join("configs/devices/bench.toml").to_str().expect("utf-8"),
+            root.join("configs/devices/bench.toml")
+                .to_str()
+                .expect("utf-8"),
             "--exciter-port",
             "/nonexistent/hev50",
             "--gateway-port",
@@ -117,7 +149,16 @@ fn fault_schedules_that_cannot_happen_are_refused() {
         let t = Instant::now();
         let o = vibrotwin(
             dir.path(),
-            &["devices", "simulate", "--bench", bench, "--link-dir", links, "--fault", fault],
+            &[
+                "devices",
+                "simulate",
+                "--bench",
+                bench,
+                "--link-dir",
+                links,
+                "--fault",
+                fault,
+            ],
         );
         let (_, err) = text(&o);
         assert!(!o.status.success(), "{fault} accepted");
@@ -156,14 +197,24 @@ fn a_second_simulator_does_not_take_over_a_link_folder_in_use() {
         .expect("second");
     let (_, err) = text(&o);
     assert!(!o.status.success());
-    assert!(err.contains("in use") && err.contains(&first.id().to_string()), "{err}");
-    assert_eq!(std::fs::read_link(links.join("gateway")).expect("link"), target, "untouched");
+    assert!(
+        err.contains("in use") && err.contains(&first.id().to_string()),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_link(links.join("gateway")).expect("link"),
+        target,
+        "untouched"
+    );
     Command::new("kill")
         .args(["-TERM", &first.id().to_string()])
         .status()
         .expect("kill");
     let _ = first.wait();
-    assert!(!links.join(".lock").exists(), "the lock goes with its holder");
+    assert!(
+        !links.join(".lock").exists(),
+        "the lock goes with its holder"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -176,7 +227,9 @@ async fn identify_and_read_gauge_talk_to_the_devices() {
             "devices".to_string(),
             cmd.to_string(),
             "--bench".into(),
-            root.join("configs/devices/bench.toml").display().to_string(),
+            root.join("configs/devices/bench.toml")
+                .display()
+                .to_string(),
             "--exciter-port".into(),
             bench.config.exciter.port.clone(),
             "--gateway-port".into(),
@@ -196,20 +249,36 @@ async fn identify_and_read_gauge_talk_to_the_devices() {
         .expect("join");
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
-    assert!(out.contains("exciter box on") && out.contains("firmware 1.2"), "{out}");
-    assert!(out.contains("device id 20560") && out.contains("idle"), "{out}");
-    assert!(out.contains("firmware 0.1.0") && out.contains("0x5151"), "{out}");
-    assert!(out.contains("2 channel(s)") && out.contains("12-bit"), "{out}");
+    assert!(
+        out.contains("exciter box on") && out.contains("firmware 1.2"),
+        "{out}"
+    );
+    assert!(
+        out.contains("device id 20560") && out.contains("idle"),
+        "{out}"
+    );
+    assert!(
+        out.contains("firmware 0.1.0") && out.contains("0x5151"),
+        "{out}"
+    );
+    assert!(
+        out.contains("2 channel(s)") && out.contains("12-bit"),
+        "{out}"
+    );
     let mut a = args("read-gauge");
     a.extend(["--seconds".into(), "0.3".into()]);
-    let o = tokio::task::spawn_blocking(move || run(a)).await.expect("join");
+    let o = tokio::task::spawn_blocking(move || run(a))
+        .await
+        .expect("join");
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
     // The fake gauge reads 30 mm over its empty silo: (30/14 + 2.5) V of 5 V is 3802 counts.
     assert!(out.contains("raw 380") && out.contains("counts"), "{out}");
     let set = out
         .lines()
-        .find_map(|l| l.strip_prefix("over the empty silo floor, set heap_gauge.empty_reading_mm = "))
+        .find_map(|l| {
+            l.strip_prefix("over the empty silo floor, set heap_gauge.empty_reading_mm = ")
+        })
         .expect("the line to set");
     let v: f64 = set.trim().parse().expect("number");
     assert!((v - 30.0).abs() < 0.1, "{v}");

@@ -33,11 +33,7 @@ async fn run_with(target: Target, fault: Fault) -> (Result<(), BenchError>, RunR
     let task = {
         let out = out.clone();
         let opts = bench_support::options(&sim);
-        tokio::spawn(async move {
-            run_recipe(&bench, &recipe, &out, opts)
-                .await
-                .map(|_| ())
-        })
+        tokio::spawn(async move { run_recipe(&bench, &recipe, &out, opts).await.map(|_| ()) })
     };
     bench_support::wait_driving(&sim, Duration::from_secs(5)).await;
     // Ramp up takes 150 ms; inject 150 ms into the hold.
@@ -146,7 +142,12 @@ async fn gateway_disconnect_stops_the_drive() {
         .iter()
         .filter(|k| *k == "gateway_disconnected")
         .count();
-    assert_eq!(disconnects, 1, "one disconnect, one event: {:?}", kinds(&rec));
+    assert_eq!(
+        disconnects,
+        1,
+        "one disconnect, one event: {:?}",
+        kinds(&rec)
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -52,7 +52,9 @@ async fn a_gauge_at_its_limit_and_a_heap_beyond_the_fill_are_flagged() {
         c.invalid
     );
     assert!(
-        c.invalid.iter().any(|i| i.why.contains("gauge's range limit")),
+        c.invalid
+            .iter()
+            .any(|i| i.why.contains("gauge's range limit")),
         "{:?}",
         c.invalid
     );
@@ -70,7 +72,10 @@ async fn a_gauge_at_its_limit_and_a_heap_beyond_the_fill_are_flagged() {
         .expect("gauge scaling")
         .height_range_mm;
     let top = r.heap.iter().map(|h| h.1).fold(f64::MIN, f64::max);
-    assert!(top <= range[1] + 0.01 && top > range[1] - 1.0, "{top} vs {range:?}");
+    assert!(
+        top <= range[1] + 0.01 && top > range[1] - 1.0,
+        "{top} vs {range:?}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -93,7 +98,11 @@ async fn each_setpoint_starts_from_its_own_empty_silo_and_checks_ok() {
     o.recipe_path = "quick.toml".into();
     let outcome = run_recipe(&bench, &recipe, &out, o).await.expect("run");
     assert_eq!(outcome.runs.len(), 2);
-    assert_eq!(asked.load(Ordering::SeqCst), 1, "asked between the setpoints");
+    assert_eq!(
+        asked.load(Ordering::SeqCst),
+        1,
+        "asked between the setpoints"
+    );
     let a = read_run(&out.join("test-A0.30_f50")).expect("first");
     let b = read_run(&out.join("test-A0.30_f60")).expect("second");
     let a_end = a.heap.last().expect("heap").1;
@@ -120,7 +129,10 @@ async fn each_setpoint_starts_from_its_own_empty_silo_and_checks_ok() {
         let p = run.provenance.as_ref().expect("[provenance]");
         assert!(p.started_utc.ends_with('Z') && p.tool_version.starts_with("vibrotwin "));
         let d = run.devices.as_ref().expect("[devices]");
-        assert_eq!(d.gateway.as_ref().map(|g| g.firmware.as_str()), Some("0.1.0"));
+        assert_eq!(
+            d.gateway.as_ref().map(|g| g.firmware.as_str()),
+            Some("0.1.0")
+        );
         assert_eq!(
             d.exciter.as_ref().and_then(|e| e.firmware.as_deref()),
             Some("1.2")
@@ -132,7 +144,10 @@ async fn each_setpoint_starts_from_its_own_empty_silo_and_checks_ok() {
             .and_then(|s| s.heap_gauge.as_ref())
             .expect("[scaling.heap_gauge]");
         assert!((g.empty_reading_mm - 30.0).abs() < 0.2, "{g:?}");
-        assert_eq!(run.procedure.as_ref().map(|p| p.silo_emptied_before), Some(true));
+        assert_eq!(
+            run.procedure.as_ref().map(|p| p.silo_emptied_before),
+            Some(true)
+        );
     }
     assert_eq!(b.run.procedure.as_ref().map(|p| p.setpoint), Some(2));
 }

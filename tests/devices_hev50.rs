@@ -6,9 +6,9 @@
 
 use std::time::{Duration, Instant};
 
+use vibrotwin::devices::fake::{exciter_box, Fault, PortSpec, SimPort};
 use vibrotwin::devices::hev50::Hev50;
 use vibrotwin::devices::regmap::RegisterMap;
-use vibrotwin::devices::fake::{exciter_box, Fault, PortSpec, SimPort};
 use vibrotwin::devices::{ErrorKind, Exciter, Lifecycle};
 use vibrotwin::safety::Limits;
 

@@ -211,7 +211,11 @@ fn check_tells_whole_runs_from_stopped_cut_off_and_empty_ones() {
         &[
             (0.0, "drive_on", ""),
             (0.5, "no_samples", "no displacement samples for 104 ms"),
-            (0.5, "estop", "no displacement samples for 104 ms; drive stopped by the host"),
+            (
+                0.5,
+                "estop",
+                "no displacement samples for 104 ms; drive stopped by the host",
+            ),
         ],
         600,
     );
@@ -219,22 +223,32 @@ fn check_tells_whole_runs_from_stopped_cut_off_and_empty_ones() {
     record_with(&c.join("d-empty"), &whole, 0);
     record_with(&c.join("e-no-events"), &whole, 1000);
     std::fs::remove_file(c.join("e-no-events/events.csv")).expect("rm");
-    let runs = run_folders(&[c.clone()]).expect("a campaign folder");
+    let runs = run_folders(std::slice::from_ref(&c)).expect("a campaign folder");
     assert_eq!(runs.len(), 5);
     let checks: Vec<_> = runs
         .iter()
         .map(|d| check_run(&read_run(d).expect("readable")))
         .collect();
     assert!(checks[0].ok(), "{:?}", checks[0]);
-    assert!(matches!(checks[0].ending, Ending::Complete { drive_off_s, .. } if (drive_off_s - 0.99).abs() < 1e-9));
+    assert!(
+        matches!(checks[0].ending, Ending::Complete { drive_off_s, .. } if (drive_off_s - 0.99).abs() < 1e-9)
+    );
     // the amplitude is fitted over the hold; no [sensor] table, so nothing corrects it
     let a = checks[0].amplitude.clone().expect("hold");
-    assert!((a.measured_mm - 0.3).abs() < 1e-3 && a.corrected_mm.is_none(), "{a:?}");
-    assert!(matches!(&checks[1].ending, Ending::Stopped { reason, t_s, .. } if reason == "no_samples" && *t_s == 0.5));
+    assert!(
+        (a.measured_mm - 0.3).abs() < 1e-3 && a.corrected_mm.is_none(),
+        "{a:?}"
+    );
+    assert!(
+        matches!(&checks[1].ending, Ending::Stopped { reason, t_s, .. } if reason == "no_samples" && *t_s == 0.5)
+    );
     assert!(matches!(checks[2].ending, Ending::CutOff { last_t_s } if last_t_s > 0.69));
     assert!(!checks[3].ok() && checks[3].problems.iter().any(|p| p.contains("no rows")));
     assert!(!checks[4].ok() && matches!(checks[4].ending, Ending::Unknown));
-    assert!(checks[4].problems.iter().any(|p| p.contains("no events.csv")));
+    assert!(checks[4]
+        .problems
+        .iter()
+        .any(|p| p.contains("no events.csv")));
     // The heap (2 mm/s for 1 s) stays under the 24 mm the fill makes; pushed past it, it
     // is an invalid stretch.
     assert!(checks[0].invalid.is_empty());
@@ -248,7 +262,10 @@ fn check_tells_whole_runs_from_stopped_cut_off_and_empty_ones() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(!o.status.success());
     assert!(out.contains("a-whole: ok: complete run"), "{out}");
-    assert!(out.contains("b-estop: NOT OK: ended by e-stop at 0.500 s: no_samples"), "{out}");
+    assert!(
+        out.contains("b-estop: NOT OK: ended by e-stop at 0.500 s: no_samples"),
+        "{out}"
+    );
     assert!(out.contains("c-killed: NOT OK: cut off"), "{out}");
     assert!(out.contains("1 of 5 run(s) ok"), "{out}");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
@@ -272,14 +289,22 @@ fn a_heap_beyond_the_fill_is_an_invalid_stretch_even_in_an_old_record() {
         rec.heap(t, (t * 13.0).min(65.0)).expect("push");
         rec.displacement(t, 0.0).expect("push");
     }
-    rec.event(9.9, "drive_off", "end of setpoint").expect("push");
+    rec.event(9.9, "drive_off", "end of setpoint")
+        .expect("push");
     drop(rec);
     w.finish().expect("finish");
     let c = check_run(&read_run(&d).expect("read"));
     assert!(!c.ok());
-    let s = c.invalid.iter().find(|i| i.why.contains("fill can make")).expect("flagged");
+    let s = c
+        .invalid
+        .iter()
+        .find(|i| i.why.contains("fill can make"))
+        .expect("flagged");
     // 24.05 mm × 1.05 = 25.3 mm is passed at t = 2.0 s (26 mm)
-    assert!((s.from_s - 2.0).abs() < 1e-9 && (s.to_s - 9.9).abs() < 1e-9, "{s:?}");
+    assert!(
+        (s.from_s - 2.0).abs() < 1e-9 && (s.to_s - 9.9).abs() < 1e-9,
+        "{s:?}"
+    );
 }
 
 #[test]
@@ -288,7 +313,12 @@ fn plots_are_pngs_with_their_text() {
     let d = dir.path().join("r");
     record_with(
         &d,
-        &[(0.0, "drive_on", ""), (0.1, "ramp_up_done", ""), (0.9, "ramp_down", ""), (0.99, "drive_off", "")],
+        &[
+            (0.0, "drive_on", ""),
+            (0.1, "ramp_up_done", ""),
+            (0.9, "ramp_down", ""),
+            (0.99, "drive_off", ""),
+        ],
         1000,
     );
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
@@ -298,10 +328,17 @@ fn plots_are_pngs_with_their_text() {
         .output()
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["displacement_zoom.png", "amplitude_envelope.png", "heap.png"] {
+    for f in [
+        "displacement_zoom.png",
+        "amplitude_envelope.png",
+        "heap.png",
+    ] {
         let bytes = std::fs::read(d.join("plots").join(f)).expect(f);
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f}");
         assert!(bytes.len() > 5000, "{f}: {} bytes", bytes.len());
     }
-    assert!(read_run(&d).is_ok(), "the plots folder does not disturb the record");
+    assert!(
+        read_run(&d).is_ok(),
+        "the plots folder does not disturb the record"
+    );
 }

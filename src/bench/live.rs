@@ -6,9 +6,9 @@
 
 use std::collections::VecDeque;
 use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::record::RunToml;
 
@@ -58,9 +58,8 @@ impl LiveStatus {
     /// The terminal line, e.g.
     /// `paper-A0.30_f50 hold 12/60 s | A 0.300/0.300 mm | f 50.00/50.00 Hz | heap 3.21 mm +0.254 mm/s | 5000 S/s | ok`.
     pub fn line(&self) -> String {
-        let opt = |v: Option<f64>, prec: usize| {
-            v.map_or("-".to_string(), |v| format!("{v:.prec$}"))
-        };
+        let opt =
+            |v: Option<f64>, prec: usize| v.map_or("-".to_string(), |v| format!("{v:.prec$}"));
         let heap = match self.heap_mm {
             Some(h) => format!(
                 "heap {h:.2} mm {} mm/s",
@@ -314,16 +313,26 @@ mod tests {
             })
             .collect();
         m.push_displacement(&samples);
-        assert!((m.sample_rate_hz() - 5000.0).abs() < 1.0, "{}", m.sample_rate_hz());
+        assert!(
+            (m.sample_rate_hz() - 5000.0).abs() < 1.0,
+            "{}",
+            m.sample_rate_hz()
+        );
         let f = m.frequency_hz().expect("a sine");
         assert!((f - 50.0).abs() < 0.05, "{f}");
-        let rows: Vec<(f64, f64)> = (0..500).map(|i| (f64::from(i) * 0.02, 1.0 + 0.25 * f64::from(i) * 0.02)).collect();
+        let rows: Vec<(f64, f64)> = (0..500)
+            .map(|i| (f64::from(i) * 0.02, 1.0 + 0.25 * f64::from(i) * 0.02))
+            .collect();
         m.push_heap(&rows);
         assert!((m.heap_rate_mm_per_s().expect("rows") - 0.25).abs() < 1e-9);
         assert!((m.heap_mm().expect("rows") - (1.0 + 0.25 * 9.98)).abs() < 1e-9);
         // at rest (noise only) there is no frequency
         let mut rest = StatusMeter::default();
-        rest.push_displacement(&(0..5000).map(|i| (f64::from(i) / 5000.0, 1e-4 * f64::from(i % 7))).collect::<Vec<_>>());
+        rest.push_displacement(
+            &(0..5000)
+                .map(|i| (f64::from(i) / 5000.0, 1e-4 * f64::from(i % 7)))
+                .collect::<Vec<_>>(),
+        );
         assert_eq!(rest.frequency_hz(), None);
     }
 

@@ -107,8 +107,7 @@ impl FakeOperator {
 impl Operator for FakeOperator {
     fn empty_silo(&mut self, next_run: &str) -> BoxFuture<bool> {
         tracing::info!("before {next_run}: the simulated operator empties the silo");
-        self.asked
-            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         self.gateway.empty_silo();
         Box::pin(async { true })
     }
@@ -229,7 +228,8 @@ fn describe_identities(ids: &Identities) -> String {
             "exciter box on {}: firmware {}, id {}\n",
             e.port,
             e.firmware.as_deref().unwrap_or("(not in the map)"),
-            e.device_id.map_or("(not in the map)".into(), |i| i.to_string())
+            e.device_id
+                .map_or("(not in the map)".into(), |i| i.to_string())
         ));
     }
     if let Some(g) = d.gateway {
@@ -273,8 +273,13 @@ pub fn plan(bench: &Bench, recipe: &Recipe, out: &Path, resume: bool) -> Result<
                 )));
             }
             Some(match crate::record::read_run(&dir) {
-                Ok(r) => format!("recorded already: {}", describe_ending(&check_run(&r).ending)),
-                Err(e) => format!("its folder exists (unreadable: {e}); move it away to record it again"),
+                Ok(r) => format!(
+                    "recorded already: {}",
+                    describe_ending(&check_run(&r).ending)
+                ),
+                Err(e) => {
+                    format!("its folder exists (unreadable: {e}); move it away to record it again")
+                }
             })
         } else {
             None
@@ -303,7 +308,11 @@ pub fn plan(bench: &Bench, recipe: &Recipe, out: &Path, resume: bool) -> Result<
 /// Connects to both devices and reads who they are; refuses a box that reports a fault
 /// or already drives, a gateway without the channels or the rate the bench needs, or a
 /// laser in alarm. Drives nothing.
-pub async fn identify(bench: &Bench, ex: &mut Hev50, gw: &mut Gateway) -> Result<Identities, BenchError> {
+pub async fn identify(
+    bench: &Bench,
+    ex: &mut Hev50,
+    gw: &mut Gateway,
+) -> Result<Identities, BenchError> {
     ex.connect().await?;
     let exciter = ex.identify().await?;
     let status = ex.poll().await?;
@@ -323,7 +332,11 @@ pub async fn identify(bench: &Bench, ex: &mut Hev50, gw: &mut Gateway) -> Result
         .info()
         .copied()
         .ok_or_else(|| BenchError::Preflight("the gateway gave no identity".into()))?;
-    let needed = if bench.config.heap_gauge.is_some() { 2 } else { 1 };
+    let needed = if bench.config.heap_gauge.is_some() {
+        2
+    } else {
+        1
+    };
     if info.channel_count < needed {
         return Err(BenchError::Preflight(format!(
             "the gateway has {} channel(s); the bench config needs {needed} (laser{})",
@@ -355,10 +368,17 @@ pub async fn identify(bench: &Bench, ex: &mut Hev50, gw: &mut Gateway) -> Result
 }
 
 /// Everything `bench run` checks before driving, and nothing more.
-pub async fn dry_run(bench: &Bench, recipe: &Recipe, out: &Path, resume: bool) -> Result<Plan, BenchError> {
+pub async fn dry_run(
+    bench: &Bench,
+    recipe: &Recipe,
+    out: &Path,
+    resume: bool,
+) -> Result<Plan, BenchError> {
     let mut plan = plan(bench, recipe, out, resume)?;
     let (mut ex, mut gw) = devices(bench);
-    plan.identities = Some(identify(bench, &mut ex, &mut gw).await?);
+    let ids = identify(bench, &mut ex, &mut gw).await;
+    gw.disconnect().await;
+    plan.identities = Some(ids?);
     Ok(plan)
 }
 
@@ -381,9 +401,23 @@ pub async fn run_recipe(
     out: &Path,
     mut opts: RunOptions,
 ) -> Result<RecipeOutcome, BenchError> {
+    // The plan first: nothing is opened for a recipe refused before driving.
     let plan = plan(bench, recipe, out, opts.resume)?;
     let (mut ex, mut gw) = devices(bench);
-    let ids = identify(bench, &mut ex, &mut gw).await?;
+    let result = run_plan(bench, recipe, &plan, &mut opts, &mut ex, &mut gw).await;
+    gw.disconnect().await;
+    result
+}
+
+async fn run_plan(
+    bench: &Bench,
+    recipe: &Recipe,
+    plan: &Plan,
+    opts: &mut RunOptions,
+    ex: &mut Hev50,
+    gw: &mut Gateway,
+) -> Result<RecipeOutcome, BenchError> {
+    let ids = identify(bench, ex, gw).await?;
     let fill_h = fill_height_mm(&recipe.fill, &recipe.silo);
     let mut outcome = RecipeOutcome::default();
     let mut ran_before = false;
@@ -433,7 +467,7 @@ pub async fn run_recipe(
             stop: &opts.stop,
             fill_height_mm: fill_h,
         };
-        match run_setpoint(job, &mut ex, &mut gw, &mut opts.live).await {
+        match run_setpoint(job, ex, gw, &mut opts.live).await {
             Ok(s) => outcome.runs.push(s),
             Err(e) => {
                 // The drive goes off before the error goes up, where it may be on.

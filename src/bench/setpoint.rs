@@ -147,8 +147,7 @@ pub(super) async fn run_setpoint(
                         job.stop.reason()
                     ),
                 };
-                acq.event(acq.last_t, "drive_off", &detail)
-                    .map(|()| *hold)
+                acq.event(acq.last_t, "drive_off", &detail).map(|()| *hold)
             }
             Err(e) => Err(e.into()),
         },
@@ -172,6 +171,8 @@ pub(super) async fn run_setpoint(
     };
     let (samples, gaps) = (acq.samples, acq.gaps);
     let live = acq.live;
+    // Every sender must be gone before the writer can finish.
+    drop(acq.rec);
     drop(rec);
     writer.finish()?;
     for s in live.iter_mut() {

@@ -37,7 +37,9 @@ impl SimOptions {
     /// The default models with a fill that makes at most `capacity_mm` of heap.
     pub fn with_fill(capacity_mm: f64) -> Self {
         Self {
-            heap: Box::new(SimpleHeap::new(HEAP_GAIN_MM_PER_S, 10.0, 0.2).with_capacity(capacity_mm)),
+            heap: Box::new(
+                SimpleHeap::new(HEAP_GAIN_MM_PER_S, 10.0, 0.2).with_capacity(capacity_mm),
+            ),
             ..Self::default()
         }
     }

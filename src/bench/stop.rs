@@ -131,6 +131,9 @@ mod tests {
         assert_eq!(s.level(), StopLevel::Now);
         let t = StopControl::new();
         t.request(StopLevel::Now, "SIGTERM");
-        assert_eq!((t.level(), t.reason().as_str()), (StopLevel::Now, "SIGTERM"));
+        assert_eq!(
+            (t.level(), t.reason().as_str()),
+            (StopLevel::Now, "SIGTERM")
+        );
     }
 }

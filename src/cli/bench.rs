@@ -124,7 +124,10 @@ pub fn bench_config(given: Option<&Path>) -> anyhow::Result<PathBuf> {
 }
 
 fn check(paths: &[PathBuf]) -> anyhow::Result<()> {
-    anyhow::ensure!(!paths.is_empty(), "name at least one run or campaign folder");
+    anyhow::ensure!(
+        !paths.is_empty(),
+        "name at least one run or campaign folder"
+    );
     let runs = run_folders(paths).map_err(anyhow::Error::msg)?;
     let mut bad = 0;
     for dir in &runs {
@@ -150,7 +153,10 @@ fn check(paths: &[PathBuf]) -> anyhow::Result<()> {
 }
 
 fn plot(a: &PlotArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(!a.runs.is_empty(), "name at least one run or campaign folder");
+    anyhow::ensure!(
+        !a.runs.is_empty(),
+        "name at least one run or campaign folder"
+    );
     let runs = run_folders(&a.runs).map_err(anyhow::Error::msg)?;
     for dir in &runs {
         let r = crate::record::read_run(dir)?;
@@ -202,7 +208,8 @@ impl RunArgs {
             let mut _sim = None;
             let mut operator: Box<dyn Operator> = Box::new(TerminalOperator);
             if self.simulate {
-                let dir = std::env::temp_dir().join(format!("vibrotwin-sim-{}", std::process::id()));
+                let dir =
+                    std::env::temp_dir().join(format!("vibrotwin-sim-{}", std::process::id()));
                 let opts = SimOptions::with_fill(fill_height_mm(&recipe.fill, &recipe.silo));
                 let sim = simulated::spawn(&bench, &dir, None, None, opts)
                     .with_context(|| "starting the simulated devices")?;

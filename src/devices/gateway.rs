@@ -71,6 +71,16 @@ enum Incoming {
     Closed(String),
 }
 
+impl Drop for Gateway {
+    fn drop(&mut self) {
+        // The reader task holds the port's read half: without this it would keep the port
+        // (opened exclusively) after the driver is gone.
+        if let Some(r) = self.reader.take() {
+            r.abort();
+        }
+    }
+}
+
 /// The gauge's calibration; without a gauge the map's default (never used).
 fn gauge_calibration(s: &GatewaySettings, adc_bits: u8, full_scale_volts: f32) -> Calibration {
     match &s.heap_gauge {
@@ -209,6 +219,11 @@ impl Gateway {
         }
     }
 
+    /// Closes the port (its reader task too), so that it can be opened again.
+    pub async fn disconnect(&mut self) {
+        self.close().await;
+    }
+
     /// Closes the port: both halves, so that it can be opened (exclusively) again.
     async fn close(&mut self) {
         self.mark_closed();
@@ -263,6 +278,9 @@ impl Gateway {
                     f
                 }
             };
+            // Every frame goes to `recv` in order, so that its sequence numbers count
+            // lost frames only (a reply consumed here is not a hole in the stream).
+            self.pending.push_back(item);
             match item.message {
                 Message::HelloAck(_) => return Ok(item.message),
                 Message::HeartbeatReply(r) if r.in_reply_to == seq => return Ok(item.message),
@@ -271,7 +289,6 @@ impl Gateway {
                 {
                     return Ok(item.message)
                 }
-                Message::SampleBlock(_) => self.pending.push_back(item),
                 _ => {}
             }
         }
@@ -300,7 +317,9 @@ impl Gateway {
     }
 
     /// Sets the rate, tares the laser at rest (its present reading becomes 0 mm) and
-    /// starts streaming. `Connected → Armed`.
+    /// starts streaming. `Connected → Armed`. With `tare` it is a new recording: what
+    /// was streamed before is dropped and the gap detection starts afresh; without (a
+    /// reconnect), a hole since the last sample is reported.
     pub async fn start_streaming(&mut self, tare: bool) -> Result<(), DeviceError> {
         if self.state == Lifecycle::Disconnected {
             return Err(DeviceError::new(
@@ -310,6 +329,13 @@ impl Gateway {
             ));
         }
         self.command(Command::StopStreaming).await?;
+        if tare {
+            // A new recording: blocks of the stream before the stop are not part of it,
+            // and its first block is no gap after the last one.
+            self.pending.clear();
+            self.last_dev_seq = None;
+            self.last_sample_ns = None;
+        }
         self.command(Command::SetSampleRate {
             hz: self.s.sample_rate_hz,
         })

@@ -68,7 +68,9 @@ impl Hev50 {
     pub async fn identify(&mut self) -> Result<BoxIdentity, DeviceError> {
         let mut id = BoxIdentity::default();
         if let Some(r) = self.map.firmware_version.clone() {
-            let v = self.read("read firmware version", r.table, r.address).await?;
+            let v = self
+                .read("read firmware version", r.table, r.address)
+                .await?;
             id.firmware = Some(format!("{}.{}", v >> 8, v & 0xff));
         }
         if let Some(r) = self.map.device_id.clone() {

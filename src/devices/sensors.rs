@@ -138,7 +138,6 @@ impl HeapGauge {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

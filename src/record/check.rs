@@ -229,7 +229,11 @@ fn flagged_stretches(events: &[Event], end_t: f64) -> Vec<Invalid> {
                 (e.kind == start || e.kind == stop)
                     && channel_of(e).unwrap_or(if e.kind.starts_with("heap") { 1 } else { 0 }) == ch
             });
-            let file = if ch == 1 { "heap.csv" } else { "displacement.csv" };
+            let file = if ch == 1 {
+                "heap.csv"
+            } else {
+                "displacement.csv"
+            };
             for e in of_channel {
                 match (e.kind == start, open) {
                     (true, None) => open = Some(e.t_s),
@@ -476,7 +480,10 @@ mod tests {
                 let t = f64::from(i) / 5000.0;
                 let w = 2.0 * std::f64::consts::PI * 50.0;
                 let noise = 0.004 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0);
-                (t, 0.2714 * (w * t + 0.4).sin() + 0.006 * (2.0 * w * t).sin() + 0.01 + noise)
+                (
+                    t,
+                    0.2714 * (w * t + 0.4).sin() + 0.006 * (2.0 * w * t).sin() + 0.01 + noise,
+                )
             })
             .collect();
         let a = fundamental_amplitude(&xs, 50.0).expect("fit");

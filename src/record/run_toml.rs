@@ -306,8 +306,7 @@ impl RunToml {
             }
         }
         if let Some(l) = &self.limits {
-            l.validate()
-                .map_err(|e| (e.field.to_string(), e.message))?;
+            l.validate().map_err(|e| (e.field.to_string(), e.message))?;
         }
         if let Some(p) = &self.provenance {
             if humantime::parse_rfc3339(&p.started_utc).is_err() {
@@ -385,9 +384,14 @@ diameter_mm = 3.0
         );
         let r: RunToml = toml::from_str(&with).expect("parses");
         r.check().expect("valid");
-        assert_eq!(r.devices.and_then(|d| d.gateway).map(|g| g.device_id), Some(20817));
+        assert_eq!(
+            r.devices.and_then(|d| d.gateway).map(|g| g.device_id),
+            Some(20817)
+        );
         let typo = with.replace("host = ", "hostname = ");
-        let e = toml::from_str::<RunToml>(&typo).expect_err("typo").to_string();
+        let e = toml::from_str::<RunToml>(&typo)
+            .expect_err("typo")
+            .to_string();
         assert!(e.contains("hostname"), "{e}");
         let bad = with.replace("2026-05-04T09:12:44Z", "yesterday");
         let r: RunToml = toml::from_str(&bad).expect("parses");

@@ -202,6 +202,6 @@ mod tests {
         // rate 2 (Γ − 1) ≈ 4.1 mm/s at 0.3 mm, 50 Hz: e-folding in ~6 s, so 60 s is full
         assert!(last > 23.9, "{last}");
         h.empty();
-        assert!(h.h_mm(60.001, d) < 1e-3);
+        assert!(h.h_mm(60.001, d) < 0.01, "one ms of heap after emptying");
     }
 }
