@@ -35,7 +35,14 @@ async fn run_with(target: Target, fault: Fault) -> (Result<(), BenchError>, RunR
         let opts = bench_support::options(&sim);
         tokio::spawn(async move { run_recipe(&bench, &recipe, &out, opts).await.map(|_| ()) })
     };
-    bench_support::wait_driving(&sim, Duration::from_secs(5)).await;
+    let started = std::time::Instant::now();
+    while !sim.exciter.state().running {
+        if task.is_finished() {
+            panic!("the run ended before driving: {:?}", task.await);
+        }
+        assert!(started.elapsed() < Duration::from_secs(10), "never drove");
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
     // Ramp up takes 150 ms; inject 150 ms into the hold.
     tokio::time::sleep(Duration::from_millis(300)).await;
     match target {

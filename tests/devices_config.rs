@@ -79,6 +79,19 @@ fn bench_config_and_recipe_errors_name_the_field() {
     let e = Bench::load(&p).expect_err("unitless").to_string();
     assert!(e.contains("unknown field `timeout`"), "{e}");
     let p = write_bench(dir.path(), |t| {
+        t.replace(
+            "response_time_constant_s = 0.0015",
+            "response_time_constant_s = -0.0015",
+        )
+    });
+    let e = Bench::load(&p).expect_err("negative lag").to_string();
+    assert!(e.contains("laser.response_time_constant_s"), "{e}");
+    let p = write_bench(dir.path(), |t| {
+        t.replace("interval_ms = 20", "interval = 20")
+    });
+    let e = Bench::load(&p).expect_err("unitless").to_string();
+    assert!(e.contains("unknown field `interval`"), "{e}");
+    let p = write_bench(dir.path(), |t| {
         t.replace("register_map = ", "register_map = \"nope.toml\"\n#")
     });
     let e = Bench::load(&p).expect_err("no map").to_string();
@@ -108,4 +121,17 @@ fn bench_config_and_recipe_errors_name_the_field() {
         .expect_err("string")
         .to_string();
     assert!(e.contains("frequency_hz"), "{e}");
+    // two setpoints that would write the same run folder
+    std::fs::write(
+        &r,
+        text.replacen("amplitude_mm = 0.40", "amplitude_mm = 0.30", 1),
+    )
+    .expect("write");
+    let e = Recipe::load(&r, &bench.config.limits)
+        .expect_err("same id")
+        .to_string();
+    assert!(
+        e.contains("setpoint[1]") && e.contains("paper-A0.30_f50"),
+        "{e}"
+    );
 }

@@ -12,6 +12,10 @@ use vibrotwin::devices::regmap::RegisterMap;
 use vibrotwin::devices::{ErrorKind, Exciter, Lifecycle};
 use vibrotwin::safety::Limits;
 
+/// One at a time: five fake boxes and hosts with 100 ms deadlines at once on a loaded
+/// two-core machine miss deadlines no fault caused.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 fn limits() -> Limits {
     Limits {
         max_amplitude_mm: 1.0,
@@ -39,6 +43,7 @@ fn setup(dir: &tempfile::TempDir) -> (exciter_box::BoxHandle, Hev50) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn only_an_armed_exciter_may_drive() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, mut ex) = setup(&dir);
     let e = ex.start(50.0).await.expect_err("disconnected");
@@ -74,6 +79,7 @@ async fn only_an_armed_exciter_may_drive() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn watchdog_stops_the_box_when_the_host_goes_quiet() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, mut ex) = setup(&dir);
     ex.connect().await.expect("connect");
@@ -108,6 +114,7 @@ async fn driving(dir: &tempfile::TempDir) -> (exciter_box::BoxHandle, Hev50) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn crc_errors_and_garbage_are_recovered_by_reopening() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, mut ex) = driving(&dir).await;
     for fault in [Fault::CorruptCrc, Fault::Garbage { bytes: 40 }] {
@@ -129,6 +136,7 @@ async fn crc_errors_and_garbage_are_recovered_by_reopening() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn short_disconnect_is_bridged_long_one_is_reported() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, mut ex) = driving(&dir).await;
     // 40 ms is within the reconnect budget (half the 200 ms watchdog).
@@ -153,6 +161,7 @@ async fn short_disconnect_is_bridged_long_one_is_reported() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn stall_and_reboot_end_in_a_stopped_drive_that_the_host_sees() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, mut ex) = driving(&dir).await;
     sim.inject(Fault::Reboot);

@@ -39,8 +39,8 @@ pub struct LiveStatus {
     pub phase: String,
     /// The amplitude setpoint now (it ramps) and the recipe's.
     pub set_amplitude_mm: f64,
-    /// Measured (half peak-to-peak over two periods) and corrected for the laser's
-    /// response; `None` until two periods are in.
+    /// Measured (the fundamental at the set frequency, fitted over the last second) and
+    /// corrected for the laser's response; `None` until two periods are in.
     pub amplitude_mm: Option<f64>,
     pub set_frequency_hz: f64,
     /// From the upward zero crossings of the last second.
@@ -153,6 +153,12 @@ impl StatusMeter {
             }
             _ => None,
         }
+    }
+
+    /// Amplitude of the component at `frequency_hz` over the window, as read.
+    pub fn amplitude_mm(&self, frequency_hz: f64) -> Option<f64> {
+        let xs: Vec<(f64, f64)> = self.displacement.iter().copied().collect();
+        crate::record::check::fundamental_amplitude(&xs, frequency_hz)
     }
 
     pub fn heap_mm(&self) -> Option<f64> {

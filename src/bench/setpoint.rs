@@ -113,8 +113,10 @@ pub(super) async fn run_setpoint(
         _ => 0.0,
     };
     if let Some(g) = job.run.scaling.as_mut().and_then(|s| s.heap_gauge.as_mut()) {
-        g.empty_reading_mm = g.configured_empty_reading_mm - heap_offset;
-        g.height_range_mm = g.height_range_mm.map(|h| h - heap_offset);
+        // to 0.1 µm: far below the gauge's noise, and a readable run.toml
+        let tenth_um = |v: f64| (v * 1e4).round() / 1e4;
+        g.empty_reading_mm = tenth_um(g.configured_empty_reading_mm - heap_offset);
+        g.height_range_mm = g.height_range_mm.map(|h| tenth_um(h - heap_offset));
     }
     job.run.provenance = Some(Provenance {
         started_utc: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
@@ -341,7 +343,10 @@ async fn drive(
                     Phase::RampDown => "ramp down".into(),
                 },
                 set_amplitude_mm: ramp.current_mm(),
-                amplitude_mm: measured.map(|m| m / response),
+                amplitude_mm: acq
+                    .meter
+                    .amplitude_mm(sp.frequency_hz)
+                    .map(|m| m / response),
                 set_frequency_hz: sp.frequency_hz,
                 frequency_hz: acq.meter.frequency_hz(),
                 heap_mm: acq.meter.heap_mm(),

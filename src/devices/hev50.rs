@@ -111,25 +111,30 @@ impl Hev50 {
         }
     }
 
-    /// One exchange with an explicit timeout; a link failure is retried once after
-    /// reopening the port.
+    /// One exchange with an explicit timeout. A link failure (a timeout, a lost port, a
+    /// reply that does not answer the request, as a late reply to an earlier request is
+    /// after a timeout) is retried after reopening the port, at least once and then for
+    /// as long as the reconnect budget (half the watchdog) since the first failure lasts.
     async fn exchange<T>(&mut self, what: &str, op: Op) -> Result<T, DeviceError>
     where
         T: FromReply,
     {
-        match self.exchange_once(what, &op).await {
-            Ok(v) => Ok(v),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::Timeout | ErrorKind::Disconnected | ErrorKind::Protocol
-                ) =>
-            {
-                tracing::warn!("{e}; reopening the port");
-                self.reopen().await?;
-                self.exchange_once(what, &op).await
+        let mut deadline: Option<Instant> = None;
+        loop {
+            match self.exchange_once(what, &op).await {
+                Ok(v) => return Ok(v),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::Timeout | ErrorKind::Disconnected | ErrorKind::Protocol
+                    ) && deadline.is_none_or(|d| Instant::now() < d) =>
+                {
+                    deadline.get_or_insert_with(|| Instant::now() + self.reconnect_budget);
+                    tracing::warn!("{e}; reopening the port");
+                    self.reopen().await?;
+                }
+                Err(e) => return Err(e),
             }
-            Err(e) => Err(e),
         }
     }
 
@@ -193,6 +198,38 @@ impl Hev50 {
         words.first().copied().ok_or_else(|| {
             DeviceError::new(ErrorKind::Protocol, DEV, format!("{what}: empty reply"))
         })
+    }
+
+    /// Reads three registers: in one request where they share a table within 16
+    /// addresses (the status poll, as the shipped map has it), so that a late reply to an
+    /// earlier single read, left on the line by a timeout, cannot pass for one of them
+    /// (its length differs); one by one otherwise.
+    async fn read_three(
+        &mut self,
+        a: (&str, Table, u16),
+        b: (&str, Table, u16),
+        c: (&str, Table, u16),
+    ) -> Result<(u16, u16, u16), DeviceError> {
+        let lo = a.2.min(b.2).min(c.2);
+        let hi = a.2.max(b.2).max(c.2);
+        if a.1 == b.1 && b.1 == c.1 && hi - lo < 16 {
+            let n = hi - lo + 1;
+            let words: Vec<u16> = self.exchange("poll", Op::Read(a.1, lo, n)).await?;
+            let at = |addr: u16| words.get(usize::from(addr - lo)).copied();
+            return match (at(a.2), at(b.2), at(c.2)) {
+                (Some(x), Some(y), Some(z)) => Ok((x, y, z)),
+                _ => Err(DeviceError::new(
+                    ErrorKind::Protocol,
+                    DEV,
+                    "poll: short reply",
+                )),
+            };
+        }
+        Ok((
+            self.read(a.0, a.1, a.2).await?,
+            self.read(b.0, b.1, b.2).await?,
+            self.read(c.0, c.1, c.2).await?,
+        ))
     }
 
     async fn write(&mut self, what: &str, address: u16, value: u16) -> Result<(), DeviceError> {
@@ -355,10 +392,12 @@ impl Exciter for Hev50 {
             self.map.fault_code.clone(),
             self.map.drive_current.clone(),
         );
-        let status = self.read("read status", st.table, st.address).await?;
-        let fault_code = self.read("read fault code", fc.table, fc.address).await?;
-        let current = self
-            .read("read drive current", cur.table, cur.address)
+        let (status, fault_code, current) = self
+            .read_three(
+                ("read status", st.table, st.address),
+                ("read fault code", fc.table, fc.address),
+                ("read drive current", cur.table, cur.address),
+            )
             .await?;
         let bit = |b: u8| status & (1 << b) != 0;
         let s = ExciterStatus {

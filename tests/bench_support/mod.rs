@@ -39,6 +39,14 @@ pub fn sim(dir: &Path) -> (SimBench, Bench) {
 }
 
 pub fn sim_with(dir: &Path, opts: SimOptions) -> (SimBench, Bench) {
+    // warnings (reopened ports, gaps) in the output of a failing test
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_test_writer()
+        .try_init();
     let t = bench_template();
     let sim = simulated::spawn(&t, dir, None, None, opts).expect("sim");
     let b = sim.bench(&t);
