@@ -4,7 +4,7 @@
 
 mod bench_support;
 
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use vibrotwin::record::read_run;
@@ -13,21 +13,8 @@ use vibrotwin::record::read_run;
 async fn kill_9_host_box_watchdog_stops_the_drive() {
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let out = dir.path().join("runs");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
-        .args(["bench", "run", "--recipe"])
-        .arg(root.join("configs/recipes/paper.toml"))
-        .arg("--bench")
-        .arg(root.join("configs/devices/bench.toml"))
-        .args(["--exciter-port", &bench.config.exciter.port])
-        .args(["--gateway-port", &bench.config.gateway.port])
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn vibrotwin");
+    let mut child = bench_support::spawn_binary_run(&bench, &out, Stdio::null());
     bench_support::wait_driving(&sim, Duration::from_secs(20)).await;
     // Let it ramp and record for a while (several 100 ms flushes).
     tokio::time::sleep(Duration::from_millis(800)).await;

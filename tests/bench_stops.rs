@@ -22,12 +22,7 @@ async fn a_graceful_stop_finishes_the_setpoint_and_a_resume_goes_on_with_the_nex
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
     let recipe = bench_support::recipe(&[(0.3, 50.0, 0.6), (0.2, 50.0, 0.3), (0.2, 60.0, 0.3)]);
     let out = dir.path().join("runs");
-    let opts = bench_support::options(&sim);
-    let stop = opts.stop.clone();
-    let task = {
-        let (b, r, o) = (bench.clone(), recipe.clone(), out.clone());
-        tokio::spawn(async move { run_recipe(&b, &r, &o, opts).await })
-    };
+    let (task, stop) = bench_support::spawn_run(&sim, &bench, &recipe, &out);
     bench_support::wait_driving(&sim, Duration::from_secs(5)).await;
     tokio::time::sleep(Duration::from_millis(100)).await; // in the ramp up
     assert_eq!(stop.interrupt("Ctrl-C"), StopLevel::Finish);
@@ -99,12 +94,7 @@ async fn a_second_interrupt_is_the_immediate_stop() {
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
     let recipe = bench_support::recipe(&[(0.3, 50.0, 5.0)]);
     let out = dir.path().join("runs");
-    let opts = bench_support::options(&sim);
-    let stop = opts.stop.clone();
-    let task = {
-        let (b, r, o) = (bench.clone(), recipe.clone(), out.clone());
-        tokio::spawn(async move { run_recipe(&b, &r, &o, opts).await })
-    };
+    let (task, stop) = bench_support::spawn_run(&sim, &bench, &recipe, &out);
     bench_support::wait_driving(&sim, Duration::from_secs(5)).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
     stop.interrupt("Ctrl-C");
@@ -133,22 +123,8 @@ async fn signal_stops_the_run(signal: &str) {
     let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().expect("tmp");
     let (sim, bench) = bench_support::sim(&dir.path().join("links"));
-    let root = bench_support::root();
     let out = dir.path().join("runs");
-    let child = Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
-        .args(["bench", "run", "--quiet", "--recipe"])
-        .arg(root.join("configs/recipes/paper.toml"))
-        .arg("--bench")
-        .arg(root.join("configs/devices/bench.toml"))
-        .args(["--exciter-port", &bench.config.exciter.port])
-        .args(["--gateway-port", &bench.config.gateway.port])
-        .arg("--out")
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn vibrotwin");
+    let child = bench_support::spawn_binary_run(&bench, &out, Stdio::piped());
     bench_support::wait_driving(&sim, Duration::from_secs(20)).await;
     tokio::time::sleep(Duration::from_millis(400)).await;
     let sent = Command::new("kill")

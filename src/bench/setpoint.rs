@@ -138,21 +138,24 @@ pub(super) async fn run_setpoint(
     if let Some(g) = &job.bench.config.heap_gauge {
         acq.heap_interval_s = g.interval_s();
     }
-    let result = drive(&job, ex, gw, &mut acq, last.as_ref(), h_rest).await;
+    let mut result = drive(&job, ex, gw, &mut acq, last.as_ref(), h_rest).await;
+    if result.is_ok() {
+        if let Err(e) = ex.stop().await {
+            // The drive may still be on: the failed stop is a trip like any other.
+            result = Err(trip(id, Trip::Device(e.to_string())));
+        }
+    }
     let end = match &result {
-        Ok(hold) => match ex.stop().await {
-            Ok(()) => {
-                let detail = match job.stop.level() {
-                    StopLevel::None => "end of setpoint".to_string(),
-                    _ => format!(
-                        "end of setpoint ({}: the recipe ends here)",
-                        job.stop.reason()
-                    ),
-                };
-                acq.event(acq.last_t, "drive_off", &detail).map(|()| *hold)
-            }
-            Err(e) => Err(e.into()),
-        },
+        Ok(hold) => {
+            let detail = match job.stop.level() {
+                StopLevel::None => "end of setpoint".to_string(),
+                _ => format!(
+                    "end of setpoint ({}: the recipe ends here)",
+                    job.stop.reason()
+                ),
+            };
+            acq.event(acq.last_t, "drive_off", &detail).map(|()| *hold)
+        }
         Err(BenchError::Tripped { trip, .. }) => {
             let stopped = ex.emergency_stop().await;
             let detail = match &stopped {
@@ -214,7 +217,10 @@ async fn drive(
             )?;
         }
     }
-    ex.start(sp.frequency_hz).await?;
+    // From here the drive may be on: a failure is a trip, with the host's stop.
+    ex.start(sp.frequency_hz)
+        .await
+        .map_err(|e| trip(id, Trip::Device(e.to_string())))?;
     acq.t0 = match last {
         Some(b) => b.displacement.last().map_or(0.0, |s| s.0) + b.arrived.elapsed().as_secs_f64(),
         None => 0.0,
@@ -317,7 +323,9 @@ async fn drive(
             recent.pop_front();
         }
         if (a - before).abs() > 0.0 {
-            ex.set_amplitude(a).await?;
+            ex.set_amplitude(a)
+                .await
+                .map_err(|e| trip(id, Trip::Device(e.to_string())))?;
         } else if last_poll.elapsed() >= POLL_EVERY {
             ex.poll()
                 .await

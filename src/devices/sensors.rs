@@ -62,14 +62,30 @@ fn unit() -> f64 {
     1.0
 }
 
+/// A channel's counts-to-mm map on an ADC of `adc_bits` whose full scale is
+/// `full_scale_volts` of sensor output.
+fn calibration(
+    adc_bits: u8,
+    full_scale_volts: f32,
+    mm_per_volt: f64,
+    centre_volts: f64,
+) -> Calibration {
+    Calibration::new(
+        adc_bits,
+        full_scale_volts,
+        mm_per_volt as f32,
+        centre_volts as f32,
+    )
+}
+
 impl Laser {
     /// The laser's channel calibration on an ADC of `adc_bits` with `full_scale_volts`.
     pub fn calibration(&self, adc_bits: u8, full_scale_volts: f32) -> Calibration {
-        Calibration::new(
+        calibration(
             adc_bits,
             full_scale_volts,
-            self.mm_per_volt as f32,
-            self.centre_volts as f32,
+            self.mm_per_volt,
+            self.centre_volts,
         )
     }
 
@@ -95,11 +111,11 @@ impl Laser {
 
 impl HeapGauge {
     pub fn calibration(&self, adc_bits: u8, full_scale_volts: f32) -> Calibration {
-        Calibration::new(
+        calibration(
             adc_bits,
             full_scale_volts,
-            self.mm_per_volt as f32,
-            self.centre_volts as f32,
+            self.mm_per_volt,
+            self.centre_volts,
         )
     }
 

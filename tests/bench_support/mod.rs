@@ -2,11 +2,14 @@
 #![allow(dead_code)]
 
 use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use vibrotwin::bench::config::{Recipe, Setpoint};
 use vibrotwin::bench::simulated::{self, SimBench, SimOptions};
-use vibrotwin::bench::{run_recipe, Bench, BenchError, FakeOperator, RecipeOutcome, RunOptions};
+use vibrotwin::bench::{
+    run_recipe, Bench, BenchError, FakeOperator, RecipeOutcome, RunOptions, StopControl,
+};
 
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -78,4 +81,41 @@ pub async fn wait_driving(sim: &SimBench, limit: Duration) -> Instant {
         tokio::time::sleep(Duration::from_millis(2)).await;
     }
     panic!("the box never started driving");
+}
+
+/// Starts `run_recipe` on the runtime with the simulated operator; returns its task and
+/// its stop switch.
+pub fn spawn_run(
+    sim: &SimBench,
+    bench: &Bench,
+    recipe: &Recipe,
+    out: &Path,
+) -> (
+    tokio::task::JoinHandle<Result<RecipeOutcome, BenchError>>,
+    StopControl,
+) {
+    let opts = options(sim);
+    let stop = opts.stop.clone();
+    let (b, r, o) = (bench.clone(), recipe.clone(), out.to_path_buf());
+    let task = tokio::spawn(async move { run_recipe(&b, &r, &o, opts).await });
+    (task, stop)
+}
+
+/// The real binary running the paper recipe against `bench`'s (simulated) ports into
+/// `out`, stdin and stdout closed, stderr as given.
+pub fn spawn_binary_run(bench: &Bench, out: &Path, stderr: Stdio) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
+        .args(["bench", "run", "--quiet", "--recipe"])
+        .arg(root().join("configs/recipes/paper.toml"))
+        .arg("--bench")
+        .arg(root().join("configs/devices/bench.toml"))
+        .args(["--exciter-port", &bench.config.exciter.port])
+        .args(["--gateway-port", &bench.config.gateway.port])
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .expect("spawn vibrotwin")
 }
