@@ -2,9 +2,9 @@
 
 use clap::Parser;
 
-/// Bead arrays on cache lines, so that two threads never share one (see `sim::alloc`).
+/// Bead arrays on cache lines, so that two threads never share one (see `sim::speed::alloc`).
 #[global_allocator]
-static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;
+static ALLOC: sim::speed::alloc::LineAligned = sim::speed::alloc::LineAligned;
 
 fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()

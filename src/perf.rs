@@ -8,7 +8,7 @@ use crate::scenario;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use sim::particles::NewParticle;
-use sim::pipeline::Stage;
+use sim::stages::Stage;
 use sim::Vec3;
 use std::time::Instant;
 

@@ -4,12 +4,12 @@
 
 use crate::config::SimConfig;
 use anyhow::{Context, Result};
-use sim::contact::{ModelSpec, PartParams};
 use sim::insertion::InsertionSpec;
-use sim::material::{Material, PairCoefficients};
-use sim::motion::{Harmonic, HarmonicTerm};
-use sim::timestep::TimeStep;
-use sim::wall::Trough;
+use sim::physics::contact::{ModelSpec, PartParams};
+use sim::physics::material::{Material, PairCoefficients};
+use sim::physics::motion::{Harmonic, HarmonicTerm};
+use sim::physics::timestep::TimeStep;
+use sim::physics::wall::Trough;
 use sim::world::Sink;
 use sim::{Simulation, SimulationBuilder, Vec3};
 
@@ -83,8 +83,8 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
     let mut sim = b.build().context("building the simulation")?;
     for (k, e) in c.effects.iter().enumerate() {
         let params: PartParams = e.params.clone().into_iter().collect();
-        let effect =
-            sim::effects::build(&e.name, &params).with_context(|| format!("effects[{k}]"))?;
+        let effect = sim::physics::effects::build(&e.name, &params)
+            .with_context(|| format!("effects[{k}]"))?;
         sim.add_body_force(effect);
     }
     Ok(Scenario {
@@ -101,7 +101,7 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
 
 /// Everything of the case but the beads: materials, model, trough, drive, sink, time
 /// step. Returns the builder and the beads' material.
-pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::MaterialId)> {
+pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::material::MaterialId)> {
     let mut b = SimulationBuilder::new();
     let glass = b.material(Material::from_shear_modulus(
         c.particles.density_kg_m3,
@@ -169,11 +169,11 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
                 .into_iter()
                 .map(|t| t.map(|v| Vec3::new(v[0], v[1], v[2])))
                 .collect();
-            let mesh = sim::wall::Mesh::new(tris, c.particles.diameter_mm * MM)
+            let mesh = sim::physics::wall::Mesh::new(tris, c.particles.diameter_mm * MM)
                 .with_context(|| format!("trough.mesh_stl = {path}"))?;
-            b.wall(sim::wall::Wall {
+            b.wall(sim::physics::wall::Wall {
                 name: "trough_mesh".into(),
-                shape: sim::wall::Shape::Mesh(mesh),
+                shape: sim::physics::wall::Shape::Mesh(mesh),
                 material: resin,
                 body,
             });

@@ -2,21 +2,21 @@
 //! one after the other, through `rayon::join`, through `rayon::join` with the other
 //! worker kept spinning on `rayon::yield_now` (what the engine did before its team),
 //! through a plain thread spinning on an atomic, and through the engine's
-//! `sim::team::Team`. Then the cost of two threads sharing a cache line at their bound:
+//! `sim::speed::pool::Team`. Then the cost of two threads sharing a cache line at their bound:
 //! a kick-like pass over 13 arrays of 1500 values, cut in two for a team of two, with
-//! the arrays on cache lines (as `sim::alloc::LineAligned`, set here, gives) and 16
+//! the arrays on cache lines (as `sim::speed::alloc::LineAligned`, set here, gives) and 16
 //! bytes off them (what the system allocator gives). Numbers for docs/PERFORMANCE.md
 //! ("Threads").
 //!
 //!     cargo run --release -p sim --example handoff -- 2000 20000
 
-use sim::team::Team;
+use sim::speed::pool::Team;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 #[global_allocator]
-static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;
+static ALLOC: sim::speed::alloc::LineAligned = sim::speed::alloc::LineAligned;
 
 /// A task of `n` rounds of eight independent multiply-adds (about 3 ns a round).
 fn work(n: u64) -> f64 {
@@ -48,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let iters = 20_000u32;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
     let team = Team::new(2)?;
-    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread | sim::team::Team |");
+    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread | sim::speed::pool::Team |");
     println!("|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
         let serial = per_pair(iters, || {

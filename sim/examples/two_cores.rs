@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 #[global_allocator]
-static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;
+static ALLOC: sim::speed::alloc::LineAligned = sim::speed::alloc::LineAligned;
 
 /// Ten arrays of a bead's state, the shape of the engine's first kick's operands.
 struct Beads {

@@ -1,16 +1,16 @@
 //! Builds a [`Simulation`] from parts, checking everything once: materials and pairs,
 //! the contact model, the time step against the Rayleigh time, insertion regions.
 
-use crate::contact::{ContactModel, ModelSpec};
 use crate::error::SimError;
 use crate::insertion::{Inserter, InsertionSpec};
-use crate::material::{Material, MaterialId, MaterialTable, PairCoefficients};
-use crate::motion::{Fixed, WallMotion};
 use crate::particles::{NewParticle, Particles};
-use crate::sanity::Limits;
+use crate::physics::contact::{ContactModel, ModelSpec};
+use crate::physics::material::{Material, MaterialId, MaterialTable, PairCoefficients};
+use crate::physics::motion::{Fixed, WallMotion};
+use crate::physics::timestep::{self, ResolvedStep, TimeStep};
+use crate::physics::wall::Wall;
 use crate::simulation::Simulation;
-use crate::timestep::{self, ResolvedStep, TimeStep};
-use crate::wall::Wall;
+use crate::stages::state_check::Limits;
 use crate::world::{Sink, WallBody, World};
 use crate::Vec3;
 
@@ -30,7 +30,7 @@ pub struct SimulationBuilder {
     parallel_min: Option<usize>,
     fused: bool,
     spatial_sort: bool,
-    wall_lists: crate::wall_list::WallLists,
+    wall_lists: crate::speed::floor_lists::WallLists,
     limits: Limits,
 }
 
@@ -63,7 +63,7 @@ impl SimulationBuilder {
             parallel_min: None,
             fused: true,
             spatial_sort: true,
-            wall_lists: crate::wall_list::WallLists::Auto,
+            wall_lists: crate::speed::floor_lists::WallLists::Auto,
             limits: Limits::default(),
         }
     }
@@ -152,7 +152,7 @@ impl SimulationBuilder {
 
     /// Whether to take the engine's short cuts (default): a fused kernel for a model
     /// that has one, looking only at the walls a bead can reach, and not testing pairs
-    /// too far apart to touch yet ([`crate::pair_wake`]). Off, every model runs part by
+    /// too far apart to touch yet ([`crate::speed::sleeping_pairs`]). Off, every model runs part by
     /// part, every wall is asked about every bead and every listed pair is tested.
     /// Results are the same bits either way; this is for checking that, and for
     /// profiling.
@@ -162,15 +162,15 @@ impl SimulationBuilder {
     }
 
     /// When to test sawtooth floors through per-bead segment lists (default: where few
-    /// beads near a floor touch it; see [`crate::wall_list::WallLists`]). Results are
+    /// beads near a floor touch it; see [`crate::speed::floor_lists::WallLists`]). Results are
     /// the same bits either way; this is for checking that, and for profiling.
-    pub fn wall_lists(&mut self, mode: crate::wall_list::WallLists) -> &mut Self {
+    pub fn wall_lists(&mut self, mode: crate::speed::floor_lists::WallLists) -> &mut Self {
         self.wall_lists = mode;
         self
     }
 
     /// Whether to renumber the beads in space order at each neighbour-list rebuild
-    /// (default on; see [`crate::reorder`]). It changes the order forces are summed in,
+    /// (default on; see [`crate::speed::reorder`]). It changes the order forces are summed in,
     /// so results differ from an unsorted run in the last bits; it is the same on any
     /// number of threads and across a resume either way. A model with a part that cannot
     /// mirror its history is never renumbered.

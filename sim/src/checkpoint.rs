@@ -4,10 +4,10 @@
 //! simulation freshly built from the same config, and refuses one that does not match.
 
 use crate::error::SimError;
-use crate::history::{PairHistory, WallHistory};
 use crate::insertion::Inserter;
-use crate::neighbor::NeighborList;
 use crate::particles::Particles;
+use crate::stages::contact_history::{PairHistory, WallHistory};
+use crate::stages::neighbor_list::NeighborList;
 use crate::world::Removal;
 use crate::Vec3;
 use serde::{Deserialize, Serialize};

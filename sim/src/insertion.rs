@@ -3,8 +3,8 @@
 //! `insert/rate/region` does). The random stream is seeded, so a run is repeatable.
 
 use crate::error::SimError;
-use crate::material::MaterialId;
 use crate::particles::{NewParticle, Particles};
+use crate::physics::material::MaterialId;
 use crate::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;

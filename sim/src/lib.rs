@@ -1,41 +1,34 @@
-//! vibrotwin's DEM engine: soft spheres, composed Hertz-Mindlin contact physics, walls
-//! (planes, triangle meshes, the analytic finned trough floor), wall motion, insertion,
-//! and a step pipeline of named, timed stages.
+//! vibrotwin's DEM engine: soft spheres, contact physics composed of parts, walls (planes,
+//! triangle meshes, the analytic finned trough floor), wall motion, insertion, and a step
+//! made of named, timed stages.
 //!
 //! The engine works in SI units throughout and never parses files: the host turns configs
 //! into the types here. Start with [`SimulationBuilder`].
+//!
+//! Three rooms, each a folder:
+//! - [`physics`]: what the model is: contact parts, body-force effects, walls, wall
+//!   motion, materials, the integrator's arithmetic, the time step. New physics goes here.
+//! - [`stages`]: what one step does, stage by stage, in the order
+//!   [`Simulation::step`] calls them (see [`stages::Stage`]).
+//! - [`speed`]: how the stages are made fast without changing a bit: the thread pool, the
+//!   particles' split among the threads, sleeping pairs, renumbering, the floor's segment
+//!   lists and vector queries, instruction-set dispatch, struct-of-arrays storage.
+//!
+//! Around them: the set-up ([`builder`], [`world`], [`particles`], [`insertion`]), the
+//! running simulation ([`simulation`]), its checkpoints, hooks and errors.
 
-pub mod alloc;
-pub mod bead_pass;
 pub mod builder;
 pub mod checkpoint;
-mod closing;
-pub mod contact;
-pub mod effects;
 pub mod error;
-pub mod gather;
-mod grid;
-pub mod history;
 pub mod hooks;
 pub mod insertion;
-pub mod integrate;
-pub mod material;
-pub mod motion;
-pub mod neighbor;
-pub mod pair_wake;
 pub mod particles;
-pub mod pipeline;
-pub mod reorder;
-pub mod sanity;
+pub mod physics;
 pub mod simulation;
-pub mod soa;
-pub mod split;
-pub mod team;
+pub mod speed;
+pub mod stages;
 #[cfg(test)]
 mod testing;
-pub mod timestep;
-pub mod wall;
-pub mod wall_list;
 pub mod world;
 
 pub use builder::SimulationBuilder;

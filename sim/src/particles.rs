@@ -1,8 +1,8 @@
 //! Particle storage: spheres in struct-of-arrays form, so that each stage streams only the
 //! fields it needs.
 
-use crate::material::MaterialId;
-use crate::soa::Vec3s;
+use crate::physics::material::MaterialId;
+use crate::speed::soa::Vec3s;
 use crate::Vec3;
 
 /// All particles of a simulation. Index `i` addresses the same particle in every array;

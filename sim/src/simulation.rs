@@ -4,24 +4,24 @@
 //! -> one pass per bead (wall contacts, sums, second kick) -> body forces -> state check
 //! -> observers.
 
-use crate::bead_pass::{self, BeadInputs, ChunkScratch, WallContacts};
 use crate::checkpoint::State;
-use crate::contact::hertz_mindlin_type_a::HertzMindlinTypeA;
-use crate::contact::kernel::{Fused, Generic, Kernel};
-use crate::contact::{ContactModel, PartContext};
 use crate::error::SimError;
-use crate::gather::{self, PairInputs};
-use crate::history::{remap_pairs, renumber_pairs, PairHistory};
 use crate::hooks::{BodyForce, Observer};
 use crate::insertion::Inserter;
-use crate::integrate;
-use crate::neighbor::NeighborList;
-use crate::pipeline::{Stage, StageTimers};
-use crate::reorder;
-use crate::sanity::{self, Limits};
-use crate::split::Split;
-use crate::team::Team;
-use crate::timestep::ResolvedStep;
+use crate::physics::contact::fused::hertz_mindlin_type_a::HertzMindlinTypeA;
+use crate::physics::contact::kernel::{Fused, Generic, Kernel};
+use crate::physics::contact::{ContactModel, PartContext};
+use crate::physics::integrate;
+use crate::physics::timestep::ResolvedStep;
+use crate::speed::pool::Team;
+use crate::speed::reorder;
+use crate::speed::split::Split;
+use crate::stages::contact_history::{remap_pairs, renumber_pairs, PairHistory};
+use crate::stages::neighbor_list::NeighborList;
+use crate::stages::pair_contacts::{self, PairInputs};
+use crate::stages::state_check::{self, Limits};
+use crate::stages::wall_contacts::{self, BeadInputs, ChunkScratch, WallContacts};
+use crate::stages::{Stage, StageTimers};
 use crate::world::{Removal, World};
 use std::time::Instant;
 
@@ -52,9 +52,9 @@ pub struct Simulation {
     pair_hist: PairHistory,
     pair_spare: PairHistory,
     old_pairs: Vec<[u32; 2]>,
-    pair_blocks: Vec<Box<crate::contact::kernel::Block>>,
+    pair_blocks: Vec<Box<crate::physics::contact::kernel::Block>>,
     /// Which listed pairs the pair stage may skip, made again with the list.
-    pair_wake: crate::pair_wake::PairWake,
+    pair_wake: crate::speed::sleeping_pairs::PairWake,
     /// Let pairs sleep (off: every listed pair is tested each step).
     sleep_pairs: bool,
     /// How the beads and the pair list are shared among threads.
@@ -68,8 +68,8 @@ pub struct Simulation {
     near: Vec<u32>,
     by_wall: Vec<Vec<u32>>,
     /// The sawtooth walls' segments listed per bead, made with `near`.
-    saw_lists: Vec<crate::wall_list::SawList>,
-    wall_lists: crate::wall_list::WallLists,
+    saw_lists: Vec<crate::speed::floor_lists::SawList>,
+    wall_lists: crate::speed::floor_lists::WallLists,
     near_disp: Vec<crate::Vec3>,
     near_dirty: bool,
     /// Look only at the walls in `near` (off: every wall for every bead).
@@ -140,7 +140,7 @@ impl Simulation {
             near: Vec::new(),
             by_wall: Vec::new(),
             saw_lists: Vec::new(),
-            wall_lists: crate::wall_list::WallLists::Auto,
+            wall_lists: crate::speed::floor_lists::WallLists::Auto,
             near_disp: Vec::new(),
             near_dirty: true,
             cull_walls: true,
@@ -169,7 +169,7 @@ impl Simulation {
         self.parallel_min = beads;
     }
 
-    pub(crate) fn set_wall_lists(&mut self, mode: crate::wall_list::WallLists) {
+    pub(crate) fn set_wall_lists(&mut self, mode: crate::speed::floor_lists::WallLists) {
         self.wall_lists = mode;
     }
 
@@ -278,12 +278,12 @@ impl Simulation {
     /// thread's part took, since the simulation was built or its timers reset. The
     /// stage's own time ([`Simulation::timers`]) is the slowest part's plus the hand-off;
     /// on one thread, or in steps taken on one, nothing is added here.
-    pub fn thread_parts(&self) -> Vec<(Stage, crate::team::StageParts)> {
+    pub fn thread_parts(&self) -> Vec<(Stage, crate::speed::pool::StageParts)> {
         let parts = self.team.parts();
         [
-            (Stage::IntegrateFirst, crate::team::STAGE_FIRST),
-            (Stage::PairContacts, crate::team::STAGE_PAIRS),
-            (Stage::WallContacts, crate::team::STAGE_BEADS),
+            (Stage::IntegrateFirst, crate::speed::pool::STAGE_FIRST),
+            (Stage::PairContacts, crate::speed::pool::STAGE_PAIRS),
+            (Stage::WallContacts, crate::speed::pool::STAGE_BEADS),
         ]
         .into_iter()
         .map(|(stage, k)| (stage, parts.get(k).cloned().unwrap_or_default()))
@@ -324,13 +324,13 @@ impl Simulation {
     }
 
     /// Listed pairs asleep after the last step: apart by more than the beads can have
-    /// closed since they were last tested (see [`crate::pair_wake`]).
+    /// closed since they were last tested (see [`crate::speed::sleeping_pairs`]).
     pub fn sleeping_pairs(&self) -> usize {
         let travel = self.pair_wake.travel;
         self.pair_wake
             .wake
             .iter()
-            .filter(|&&w| !crate::pair_wake::awake(travel, w))
+            .filter(|&&w| !crate::speed::sleeping_pairs::awake(travel, w))
             .count()
     }
 
@@ -479,7 +479,7 @@ impl Simulation {
             self.pairs_dirty = false;
             self.near_dirty = true;
         }
-        let allowance = bead_pass::body_allowance(self.neighbors.skin);
+        let allowance = wall_contacts::body_allowance(self.neighbors.skin);
         let body_moved = self.near_disp.len() != self.body_state.len()
             || self
                 .near_disp
@@ -492,10 +492,15 @@ impl Simulation {
             if self.near.len() != n {
                 self.near.clear();
                 self.near.resize(n, u32::MAX);
-                bead_pass::beads_by_wall(&self.near, self.world.walls.len(), 0, &mut self.by_wall);
+                wall_contacts::beads_by_wall(
+                    &self.near,
+                    self.world.walls.len(),
+                    0,
+                    &mut self.by_wall,
+                );
             }
         } else if self.near_dirty || body_moved || self.near.len() != n {
-            bead_pass::near_walls(
+            wall_contacts::near_walls(
                 &self.world.particles.pos,
                 &self.world.particles.radius,
                 &self.world.walls,
@@ -503,7 +508,7 @@ impl Simulation {
                 self.neighbors.skin + allowance,
                 &mut self.near,
             );
-            crate::wall_list::make(
+            crate::speed::floor_lists::make(
                 self.wall_lists,
                 self.walls.len(&self.bead_scratch),
                 &self.world.particles.pos,
@@ -519,7 +524,7 @@ impl Simulation {
                 .extend(self.body_state.iter().map(|(d, _)| *d));
             self.near_dirty = false;
             let listed = self.saw_lists.iter().fold(0u32, |m, l| m | 1 << l.wall);
-            bead_pass::beads_by_wall(
+            wall_contacts::beads_by_wall(
                 &self.near,
                 self.world.walls.len(),
                 listed,
@@ -538,7 +543,7 @@ impl Simulation {
             ctx,
             &self.neighbors.pairs,
         );
-        let worst_pairs = gather::pair_contacts(
+        let worst_pairs = pair_contacts::pair_contacts(
             kernel,
             &pin,
             &mut self.pair_hist,
@@ -565,7 +570,7 @@ impl Simulation {
             saw: &self.saw_lists,
             kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
         };
-        let found = bead_pass::run(
+        let found = wall_contacts::run(
             &inputs,
             &mut self.world.particles,
             &mut self.bead_scratch,
@@ -588,7 +593,7 @@ impl Simulation {
         self.world.step += 1;
         let worst = worst_pairs.then(found.worst);
         if worst.fraction > self.limits.max_overlap_fraction {
-            return Err(sanity::overlap_error(
+            return Err(state_check::overlap_error(
                 &self.world,
                 worst.id,
                 worst.fraction,
@@ -596,7 +601,7 @@ impl Simulation {
             ));
         }
         if bad {
-            sanity::check_state(&self.world, &self.limits, self.step_info.fraction)?;
+            state_check::check_state(&self.world, &self.limits, self.step_info.fraction)?;
         }
         t = self.timers.add(Stage::IntegrateSecond, t);
 
@@ -608,7 +613,7 @@ impl Simulation {
         Ok(())
     }
 
-    /// Puts the beads in space order (see [`crate::reorder`]), renumbering the
+    /// Puts the beads in space order (see [`crate::speed::reorder`]), renumbering the
     /// histories with them. Called just before a rebuild, which makes the pair list,
     /// adjacency and near-wall sets afresh for the new numbers.
     fn renumber(&mut self) {

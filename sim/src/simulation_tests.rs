@@ -1,8 +1,8 @@
 //! Unit tests of [`Simulation`]'s own bookkeeping.
 
 use super::*;
-use crate::material::{Material, PairCoefficients};
 use crate::particles::NewParticle;
+use crate::physics::material::{Material, PairCoefficients};
 use crate::{SimulationBuilder, Vec3};
 
 /// A cloud of 200 beads falling freely (no walls, rarely touching), on `threads`.

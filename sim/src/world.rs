@@ -1,10 +1,10 @@
 //! The simulated world: particles, materials, walls and the bodies that move them,
 //! gravity, time, and the sinks that take particles out (the open discharge end).
 
-use crate::material::MaterialTable;
-use crate::motion::WallMotion;
 use crate::particles::Particles;
-use crate::wall::Wall;
+use crate::physics::material::MaterialTable;
+use crate::physics::motion::WallMotion;
+use crate::physics::wall::Wall;
 use crate::Vec3;
 
 /// A rigid body that carries walls, with its motion and current state.

@@ -4,10 +4,10 @@
 mod common;
 use common::*;
 use sim::insertion::InsertionSpec;
-use sim::motion::Harmonic;
-use sim::timestep::TimeStep;
-use sim::wall::Trough;
-use sim::wall_list::WallLists;
+use sim::physics::motion::Harmonic;
+use sim::physics::timestep::TimeStep;
+use sim::physics::wall::Trough;
+use sim::speed::floor_lists::WallLists;
 use sim::world::Sink;
 use sim::{SimError, Simulation, SimulationBuilder, Vec3};
 

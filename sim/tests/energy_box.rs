@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use sim::particles::NewParticle;
-use sim::wall::{Plane, Shape, Wall};
+use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{SimulationBuilder, Vec3};
 
 /// Kinetic plus Hertz elastic energy, (8/15) E* sqrt(R*) delta^(5/2) per contact.

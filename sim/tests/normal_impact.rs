@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use sim::particles::NewParticle;
-use sim::timestep::TimeStep;
+use sim::physics::timestep::TimeStep;
 use sim::{Simulation, SimulationBuilder, Vec3};
 
 /// Runs one sphere into the floor at speed v0 (no gravity) and returns

@@ -8,7 +8,7 @@
 
 mod common;
 use common::*;
-use sim::wall::{Plane, Shape, Wall};
+use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{Simulation, Vec3};
 
 fn squeezed(sort: bool) -> Simulation {

@@ -2,9 +2,9 @@
 //! under an oblique load-unload sequence (numbers worked by hand below), and follows a
 //! contact that rotates rigidly.
 
-use sim::contact::mindlin_no_slip::MindlinNoSlip;
-use sim::contact::{Contact, ContactPart, PartContext};
-use sim::material::PairParams;
+use sim::physics::contact::mindlin_no_slip::MindlinNoSlip;
+use sim::physics::contact::{Contact, ContactPart, PartContext};
+use sim::physics::material::PairParams;
 use sim::Vec3;
 
 fn params(mu: f64) -> [PairParams; 1] {
@@ -43,7 +43,7 @@ fn load_unload_sequence_follows_4b_and_4c() {
         dt: 1e-4,
         pairs: &p,
     };
-    let mut history = [0.0; sim::contact::MAX_HISTORY];
+    let mut history = [0.0; sim::physics::contact::MAX_HISTORY];
     for (k, d) in [1e-6, 4e-6, 9e-6, 4e-6, 1e-6].into_iter().enumerate() {
         let mut c = [contact(d, Vec3::new(1e-3, 0.0, 0.0), 1.0)];
         c[0].history = history;
@@ -71,7 +71,7 @@ fn sliding_caps_force_and_stored_force_at_coulomb() {
         dt: 1e-4,
         pairs: &p,
     };
-    let mut history = [0.0; sim::contact::MAX_HISTORY];
+    let mut history = [0.0; sim::physics::contact::MAX_HISTORY];
     let mut last = 0.0;
     for d in [1e-6, 4e-6, 9e-6] {
         let mut c = [contact(d, Vec3::new(1e-3, 0.0, 0.0), 4e-3)];
@@ -94,7 +94,7 @@ fn stored_force_follows_a_rigidly_rotating_contact() {
         pairs: &p,
     };
     let f0 = 1e-3;
-    let mut history = [0.0; sim::contact::MAX_HISTORY];
+    let mut history = [0.0; sim::physics::contact::MAX_HISTORY];
     history[..4].copy_from_slice(&[f0, 0.0, 0.0, 8.0 * 1e6 * 1e-3]);
     let steps = 1000;
     for k in 1..=steps {

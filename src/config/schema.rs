@@ -20,7 +20,7 @@ pub struct SimConfig {
     pub measures: MeasuresSection,
     #[serde(default)]
     pub output: OutputSection,
-    /// Physical effects beyond the contact law, by name (`sim::effects`), e.g.
+    /// Physical effects beyond the contact law, by name (`sim::physics::effects`), e.g.
     /// `[[effects]] name = "air_drag"`.
     #[serde(default)]
     pub effects: Vec<EffectSection>,

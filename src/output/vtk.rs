@@ -145,7 +145,7 @@ pub fn write_surface<W: Write>(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TroughSurface {
     /// The engine's trough geometry (the one the simulation runs on).
-    pub trough: sim::wall::Trough,
+    pub trough: sim::physics::wall::Trough,
     /// The trough's current displacement along x (the drive's `A sin(2 pi f t)`).
     pub x_offset: f64,
 }
@@ -247,7 +247,7 @@ mod tests {
 
     fn paper_mini(x_offset: f64) -> TroughSurface {
         TroughSurface {
-            trough: sim::wall::Trough {
+            trough: sim::physics::wall::Trough {
                 length: 0.03,
                 width: 0.005,
                 asperity_height: 0.3e-3,

@@ -1,11 +1,11 @@
 //! Shared set-ups for the physics tests.
 #![allow(dead_code)]
 
-use sim::contact::ModelSpec;
-use sim::material::{Material, MaterialId, PairCoefficients};
 use sim::particles::NewParticle;
-use sim::timestep::TimeStep;
-use sim::wall::{Plane, Shape, Wall};
+use sim::physics::contact::ModelSpec;
+use sim::physics::material::{Material, MaterialId, PairCoefficients};
+use sim::physics::timestep::TimeStep;
+use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{Simulation, SimulationBuilder, Vec3};
 
 pub const R: f64 = 1e-3;

@@ -1,0 +1,3 @@
+//! Fused kernels.
+
+pub mod hertz_mindlin_type_a;
