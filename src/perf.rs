@@ -36,7 +36,7 @@ impl Measurement {
     /// µs per split step, as "a/b kick · a/b pairs · a/b walls" ("-" on one thread).
     pub fn parts_cell(&self) -> String {
         let cell: Vec<String> = [
-            (Stage::IntegrateFirst, "kick"),
+            (Stage::FirstHalf, "kick"),
             (Stage::PairContacts, "pairs"),
             (Stage::WallContacts, "walls"),
         ]
@@ -143,12 +143,12 @@ pub fn measure(
         ("neighbour search".to_string(), per(Stage::NeighborSearch)),
         ("pair contacts".to_string(), per(Stage::PairContacts)),
         (
-            "wall contacts, force sums, second kick (one pass)".to_string(),
+            "wall contacts, gravity, second kick (one pass)".to_string(),
             per(Stage::WallContacts),
         ),
         (
-            "first kick and drift, state check".to_string(),
-            per(Stage::IntegrateFirst) + per(Stage::IntegrateSecond) + per(Stage::BodyForces),
+            "first half, body forces, state check".to_string(),
+            per(Stage::FirstHalf) + per(Stage::BodyForces) + per(Stage::StateCheck),
         ),
         (
             "other (exchange, wall motion, observers)".to_string(),
@@ -182,7 +182,7 @@ mod tests {
         let cfg = bed_config(&paper, n);
         let m = measure(&cfg, n, 2, 5, SAMPLE_EVERY).expect("runs");
         let names = [
-            Stage::IntegrateFirst.name(),
+            Stage::FirstHalf.name(),
             Stage::PairContacts.name(),
             Stage::WallContacts.name(),
         ];

@@ -2,11 +2,12 @@
 //! into SI units and a [`sim::Simulation`] (materials, the finned trough on a vibrating
 //! body, the inclined gravity, the fill, the discharge sink at the open end).
 
+use crate::config::contact::ContactSpec;
 use crate::config::SimConfig;
 use anyhow::{Context, Result};
 use sim::insertion::InsertionSpec;
-use sim::physics::contact::{ModelSpec, PartParams};
-use sim::physics::material::{Material, PairCoefficients};
+use sim::physics::contact::PartParams;
+use sim::physics::material::Material;
 use sim::physics::motion::{Harmonic, HarmonicTerm};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::Trough;
@@ -36,10 +37,6 @@ pub struct Scenario {
 pub fn inclined_gravity(deg: f64) -> Vec3 {
     let th = deg.to_radians();
     Vec3::new(-G * th.sin(), 0.0, -G * th.cos())
-}
-
-fn optional(name: &str) -> Option<String> {
-    (name != "none").then(|| name.to_string())
 }
 
 /// Builds the simulation of a validated config.
@@ -113,34 +110,13 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
         c.wall_material.shear_modulus_pa,
         c.wall_material.poisson_ratio,
     ));
-    let k = &c.contact;
-    let pw = PairCoefficients {
-        restitution: k.restitution_pw,
-        friction: k.friction_pw,
-        rolling_friction: k.rolling_friction_pw,
-    };
-    b.pair(
-        glass,
-        glass,
-        PairCoefficients {
-            restitution: k.restitution_pp,
-            friction: k.friction_pp,
-            rolling_friction: k.rolling_friction_pp,
-        },
-    )
-    .pair(glass, resin, pw)
-    .pair(resin, resin, pw);
-    b.model(ModelSpec {
-        normal: k.normal.clone(),
-        tangential: optional(&k.tangential),
-        rolling: optional(&k.rolling),
-        cohesion: k.cohesion.as_ref().map(|co| {
-            (
-                co.model.clone(),
-                co.params.clone().into_iter().collect::<PartParams>(),
-            )
-        }),
-    });
+    // the parts and the pair values as the config gives them, the pair classes mapped
+    // to the material pairs (`_pp`: glass on glass, `_pw`: glass on the walls' resin)
+    let k = ContactSpec::of(&c.contact)?;
+    b.pair(glass, glass, k.pp)
+        .pair(glass, resin, k.pw.clone())
+        .pair(resin, resin, k.pw);
+    b.model(k.model);
     let gravity = inclined_gravity(c.trough.inclination_deg);
     b.gravity(gravity);
 

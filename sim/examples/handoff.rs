@@ -10,7 +10,7 @@
 //!
 //!     cargo run --release -p sim --example handoff -- 2000 20000
 
-use sim::speed::pool::Team;
+use sim::speed::pool::Pool as Team;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;

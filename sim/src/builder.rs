@@ -5,11 +5,12 @@ use crate::error::SimError;
 use crate::insertion::{Inserter, InsertionSpec};
 use crate::particles::{NewParticle, Particles};
 use crate::physics::contact::{ContactModel, ModelSpec};
-use crate::physics::material::{Material, MaterialId, MaterialTable, PairCoefficients};
+use crate::physics::material::{Material, MaterialId, MaterialTable, PairValues};
 use crate::physics::motion::{Fixed, WallMotion};
 use crate::physics::timestep::{self, ResolvedStep, TimeStep};
 use crate::physics::wall::Wall;
 use crate::simulation::Simulation;
+use crate::speed::floor_lists::WallLists;
 use crate::stages::state_check::Limits;
 use crate::world::{Sink, WallBody, World};
 use crate::Vec3;
@@ -30,7 +31,7 @@ pub struct SimulationBuilder {
     parallel_min: Option<usize>,
     fused: bool,
     spatial_sort: bool,
-    wall_lists: crate::speed::floor_lists::WallLists,
+    wall_lists: WallLists,
     limits: Limits,
 }
 
@@ -63,7 +64,7 @@ impl SimulationBuilder {
             parallel_min: None,
             fused: true,
             spatial_sort: true,
-            wall_lists: crate::speed::floor_lists::WallLists::Auto,
+            wall_lists: WallLists::Auto,
             limits: Limits::default(),
         }
     }
@@ -72,8 +73,11 @@ impl SimulationBuilder {
         self.materials.add(m)
     }
 
-    pub fn pair(&mut self, a: MaterialId, b: MaterialId, c: PairCoefficients) -> &mut Self {
-        self.materials.set_pair(a, b, c);
+    /// Sets the values of a material pair (restitution, friction, ...: what the model's
+    /// parts take per pair; a [`crate::physics::material::PairCoefficients`] gives the
+    /// seed paper's three).
+    pub fn pair(&mut self, a: MaterialId, b: MaterialId, v: impl Into<PairValues>) -> &mut Self {
+        self.materials.set_pair(a, b, v);
         self
     }
 
@@ -139,13 +143,13 @@ impl SimulationBuilder {
         self
     }
 
-    /// Beds of at least `n` beads are split among the threads (default
+    /// Beds of at least `n` particles are split among the threads (default
     /// [`PARALLEL_MIN_PARTICLES`]); smaller ones step on one. A small value here splits
     /// beds too small to pay for it (tests of the parallel path). Results do not depend
     /// on it.
     ///
     /// [`PARALLEL_MIN_PARTICLES`]: crate::simulation::PARALLEL_MIN_PARTICLES
-    pub fn parallel_min_beads(&mut self, n: usize) -> &mut Self {
+    pub fn parallel_min_particles(&mut self, n: usize) -> &mut Self {
         self.parallel_min = Some(n);
         self
     }
@@ -164,7 +168,7 @@ impl SimulationBuilder {
     /// When to test sawtooth floors through per-bead segment lists (default: where few
     /// beads near a floor touch it; see [`crate::speed::floor_lists::WallLists`]). Results are
     /// the same bits either way; this is for checking that, and for profiling.
-    pub fn wall_lists(&mut self, mode: crate::speed::floor_lists::WallLists) -> &mut Self {
+    pub fn wall_lists(&mut self, mode: WallLists) -> &mut Self {
         self.wall_lists = mode;
         self
     }
@@ -186,9 +190,8 @@ impl SimulationBuilder {
 
     /// Checks everything and builds the simulation.
     pub fn build(self) -> Result<Simulation, SimError> {
-        let mut materials = self.materials;
-        materials.finalize()?;
-        let mut model = ContactModel::from_spec(&self.model)?;
+        let materials = self.materials;
+        let mut model = ContactModel::build(&self.model, &materials)?;
         if !self.fused {
             model = model.unfused();
         }

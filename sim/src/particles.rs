@@ -1,8 +1,9 @@
 //! Particle storage: spheres in struct-of-arrays form, so that each stage streams only the
-//! fields it needs.
+//! fields it needs, and the two views the stages take of them: what a stage only reads
+//! ([`ReadView`]) and what it writes ([`WriteView`]), cut into the threads' ranges.
 
 use crate::physics::material::MaterialId;
-use crate::speed::soa::Vec3s;
+use crate::speed::soa::{take_front, Vec3s, Vec3sMut, Vec3sRef};
 use crate::Vec3;
 
 /// All particles of a simulation. Index `i` addresses the same particle in every array;
@@ -144,6 +145,119 @@ impl Particles {
     /// Index of the particle with the given stable id.
     pub fn index_of(&self, id: u64) -> Option<usize> {
         self.id.iter().position(|&x| x == id)
+    }
+}
+
+/// What the stages only read of the particles: constants of each particle, and the
+/// positions outside the first half.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ReadView<'a> {
+    pub id: &'a [u64],
+    pub pos: Vec3sRef<'a>,
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    pub material: &'a [MaterialId],
+}
+
+/// What the stages write of a range of the particles (index 0 is the range's first):
+/// velocities, spins and the force sums.
+#[derive(Debug)]
+pub(crate) struct WriteView<'a> {
+    pub vel: Vec3sMut<'a>,
+    pub omega: Vec3sMut<'a>,
+    pub force: Vec3sMut<'a>,
+    pub torque: Vec3sMut<'a>,
+    pub spin: &'a mut [f64],
+}
+
+impl<'a> WriteView<'a> {
+    pub fn len(&self) -> usize {
+        self.spin.len()
+    }
+
+    /// The first `n` particles' view, for as long as this one; `self` keeps the rest.
+    pub fn take_front(&mut self, n: usize) -> WriteView<'a> {
+        WriteView {
+            vel: self.vel.take_front(n),
+            omega: self.omega.take_front(n),
+            force: self.force.take_front(n),
+            torque: self.torque.take_front(n),
+            spin: take_front(&mut self.spin, n),
+        }
+    }
+
+    /// The view cut into the ranges `bounds[c]..bounds[c + 1]` (from 0 to the end).
+    pub fn into_chunks(mut self, bounds: &[usize]) -> Vec<WriteView<'a>> {
+        bounds
+            .windows(2)
+            .map(|w| self.take_front(w[1] - w[0]))
+            .collect()
+    }
+
+    /// Every view cut to the first `n`, so that each index is checked once.
+    pub fn cut(&mut self, n: usize) -> WriteView<'_> {
+        WriteView {
+            vel: self.vel.cut(n),
+            omega: self.omega.cut(n),
+            force: self.force.cut(n),
+            torque: self.torque.cut(n),
+            spin: &mut self.spin[..n],
+        }
+    }
+}
+
+impl Particles {
+    /// What a step only reads (the positions among it) and what it writes.
+    pub(crate) fn views(&mut self) -> (ReadView<'_>, WriteView<'_>) {
+        let (pos, mut read, write) = self.split();
+        read.pos = pos.into_ref();
+        (read, write)
+    }
+
+    /// What the first half writes: the positions and the written view, with the inverse
+    /// masses and inertias it reads.
+    pub(crate) fn drift_views(&mut self) -> (Vec3sMut<'_>, WriteView<'_>, &[f64], &[f64]) {
+        let (pos, read, write) = self.split();
+        (pos, write, read.inv_mass, read.inv_inertia)
+    }
+
+    /// The positions, the read view without them, and the written view.
+    fn split(&mut self) -> (Vec3sMut<'_>, ReadView<'_>, WriteView<'_>) {
+        let Particles {
+            id,
+            pos,
+            vel,
+            omega,
+            force,
+            torque,
+            spin_resist,
+            radius,
+            mass,
+            inv_mass,
+            inv_inertia,
+            material,
+        } = self;
+        (
+            pos.view_mut(),
+            ReadView {
+                id,
+                pos: Vec3sRef::EMPTY,
+                radius,
+                mass,
+                inv_mass,
+                inv_inertia,
+                material,
+            },
+            WriteView {
+                vel: vel.view_mut(),
+                omega: omega.view_mut(),
+                force: force.view_mut(),
+                torque: torque.view_mut(),
+                spin: spin_resist,
+            },
+        )
     }
 }
 

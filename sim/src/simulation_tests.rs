@@ -3,9 +3,10 @@
 use super::*;
 use crate::particles::NewParticle;
 use crate::physics::material::{Material, PairCoefficients};
+use crate::speed::threads::REBALANCE_STEPS;
 use crate::{SimulationBuilder, Vec3};
 
-/// A cloud of 200 beads falling freely (no walls, rarely touching), on `threads`.
+/// A cloud of 200 particles falling freely (no walls, rarely touching), on `threads`.
 fn cloud(threads: usize) -> Simulation {
     let mut b = SimulationBuilder::new();
     let g = b.material(Material::from_shear_modulus(2468.0, 5e7, 0.23));
@@ -28,19 +29,19 @@ fn cloud(threads: usize) -> Simulation {
             material: g,
         });
     }
-    b.threads(threads).parallel_min_beads(0);
+    b.threads(threads).parallel_min_particles(0);
     b.build().expect("valid")
 }
 
 #[test]
-fn a_team_whose_workers_start_late_steps_on_one_thread_and_says_so() {
+fn a_pool_whose_workers_start_late_steps_on_one_thread_and_says_so() {
     let steps = REBALANCE_STEPS + 100;
     let mut one = cloud(1);
     one.run_steps(steps).expect("stable");
     assert_eq!(one.crowded_steps(), 0);
-    // every worker part late: at the first rebalance the team is taken as crowded
+    // every worker part late: at the first rebalance the pool is taken as crowded
     let mut late = cloud(2);
-    std::sync::Arc::get_mut(&mut late.team)
+    std::sync::Arc::get_mut(&mut late.threads.pool)
         .expect("not shared")
         .set_late_after(std::time::Duration::ZERO);
     late.run_steps(steps).expect("stable");
@@ -51,7 +52,7 @@ fn a_team_whose_workers_start_late_steps_on_one_thread_and_says_so() {
     );
     // never late: none
     let mut fine = cloud(2);
-    std::sync::Arc::get_mut(&mut fine.team)
+    std::sync::Arc::get_mut(&mut fine.threads.pool)
         .expect("not shared")
         .set_late_after(std::time::Duration::from_secs(3600));
     fine.run_steps(steps).expect("stable");
@@ -72,7 +73,7 @@ fn a_team_whose_workers_start_late_steps_on_one_thread_and_says_so() {
 #[test]
 fn each_split_stage_reports_its_threads_parts() {
     let mut two = cloud(2);
-    std::sync::Arc::get_mut(&mut two.team)
+    std::sync::Arc::get_mut(&mut two.threads.pool)
         .expect("not shared")
         .set_late_after(std::time::Duration::from_secs(3600));
     two.run_steps(300).expect("stable");
@@ -80,11 +81,7 @@ fn each_split_stage_reports_its_threads_parts() {
     let stages: Vec<Stage> = parts.iter().map(|(s, _)| *s).collect();
     assert_eq!(
         stages,
-        [
-            Stage::IntegrateFirst,
-            Stage::PairContacts,
-            Stage::WallContacts
-        ]
+        [Stage::FirstHalf, Stage::PairContacts, Stage::WallContacts]
     );
     for (stage, p) in &parts {
         // every step split every stage, and a part runs within its stage

@@ -63,7 +63,7 @@ fn trough_case_lists(threads: usize, seed: u64, short_cuts: bool, lists: WallLis
     });
     b.time_step(TimeStep::Fixed(1.51e-6));
     b.threads(threads)
-        .parallel_min_beads(0)
+        .parallel_min_particles(0)
         .short_cuts(short_cuts)
         .wall_lists(lists);
     b.build().expect("valid")

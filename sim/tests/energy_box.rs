@@ -4,6 +4,7 @@
 mod common;
 use common::*;
 use sim::particles::NewParticle;
+use sim::physics::material::equivalent_youngs_modulus;
 use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{SimulationBuilder, Vec3};
 
@@ -11,21 +12,23 @@ use sim::{SimulationBuilder, Vec3};
 fn total_energy(sim: &sim::Simulation, half: f64) -> f64 {
     let w = sim.world();
     let p = &w.particles;
-    let pp = w.materials.params()[w.materials.pair_index(0, 0) as usize];
-    let pw = w.materials.params()[w.materials.pair_index(0, 1) as usize];
+    let (pp, pw) = (
+        equivalent_youngs_modulus(&glass(), &glass()),
+        equivalent_youngs_modulus(&glass(), &resin()),
+    );
     let mut e = p.kinetic_energy();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
             let d = 2.0 * R - (p.pos.get(j) - p.pos.get(i)).norm();
             if d > 0.0 {
-                e += 8.0 / 15.0 * pp.e_star * (0.5 * R).sqrt() * d.powf(2.5);
+                e += 8.0 / 15.0 * pp * (0.5 * R).sqrt() * d.powf(2.5);
             }
         }
         for k in 0..3 {
             for s in [-1.0, 1.0] {
                 let d = R - (half - s * p.pos.get(i)[k]);
                 if d > 0.0 {
-                    e += 8.0 / 15.0 * pw.e_star * R.sqrt() * d.powf(2.5);
+                    e += 8.0 / 15.0 * pw * R.sqrt() * d.powf(2.5);
                 }
             }
         }

@@ -4,6 +4,7 @@
 mod common;
 use common::*;
 use sim::particles::NewParticle;
+use sim::physics::material::equivalent_youngs_modulus;
 use sim::physics::timestep::TimeStep;
 use sim::{Simulation, SimulationBuilder, Vec3};
 
@@ -98,9 +99,12 @@ fn elastic_impact_matches_hertz_within_two_percent() {
     };
     let w = sim.world();
     let m = w.particles.mass[0];
-    let pw = w.materials.params()[w.materials.pair_index(0, 1) as usize];
-    let pp = w.materials.params()[w.materials.pair_index(0, 0) as usize];
-    let (tc, dmax) = hertz(m, R, pw.e_star, v0);
+    let (glass, resin) = (glass(), resin());
+    let (pw, pp) = (
+        equivalent_youngs_modulus(&glass, &resin),
+        equivalent_youngs_modulus(&glass, &glass),
+    );
+    let (tc, dmax) = hertz(m, R, pw, v0);
     let (t, d, _) = wall_impact(1.0, v0, 0.02);
     assert!((t - tc).abs() / tc < 0.02, "wall: duration {t:e} vs {tc:e}");
     assert!(
@@ -109,7 +113,7 @@ fn elastic_impact_matches_hertz_within_two_percent() {
     );
 
     // sphere on sphere: R* = R/2, m* = m/2
-    let (tc, dmax) = hertz(0.5 * m, 0.5 * R, pp.e_star, v0);
+    let (tc, dmax) = hertz(0.5 * m, 0.5 * R, pp, v0);
     let (t, d, _) = pair_impact(1.0, v0, 0.02);
     assert!((t - tc).abs() / tc < 0.02, "pair: duration {t:e} vs {tc:e}");
     assert!(

@@ -5,6 +5,7 @@
 //! Command-line overrides (`--set drive.amplitude_mm=0.25`) are applied to the TOML tree
 //! before parsing, so they are validated exactly like the file.
 
+pub mod contact;
 mod overrides;
 mod schema;
 mod validate;

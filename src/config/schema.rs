@@ -96,43 +96,39 @@ pub struct WallMaterialSection {
     pub poisson_ratio: f64,
 }
 
+/// The contact model (see [`crate::config::contact`]): one part per category, each a
+/// name (`normal = "hertz"`; `"none"` leaves a category out) or a table of the name and
+/// the part's model-wide parameters (`normal = { model = "hooke",
+/// characteristic_velocity_m_s = 0.5 }`), and the values set per material pair as
+/// `<name>_pp` (particle-particle) and `<name>_pw` (particle-wall): `restitution_pp`,
+/// `friction_pw`, and whatever a part declares. Raw TOML values here, so that a mistake
+/// is reported with its field's name when the section is read
+/// ([`crate::config::contact::ContactSpec::of`]).
+// No deny_unknown_fields: serde cannot combine it with `flatten`; an unknown key is
+// refused by name when the section is read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct ContactSection {
     #[serde(default = "default_normal")]
-    pub normal: String,
-    /// "none" leaves the category out.
+    pub normal: toml::Value,
     #[serde(default = "default_tangential")]
-    pub tangential: String,
+    pub tangential: toml::Value,
     #[serde(default = "default_rolling")]
-    pub rolling: String,
-    #[serde(default)]
-    pub cohesion: Option<CohesionSection>,
-    pub restitution_pp: f64,
-    pub restitution_pw: f64,
-    pub friction_pp: f64,
-    pub friction_pw: f64,
-    pub rolling_friction_pp: f64,
-    pub rolling_friction_pw: f64,
-}
-
-fn default_normal() -> String {
-    "hertz".into()
-}
-fn default_tangential() -> String {
-    "mindlin_no_slip".into()
-}
-fn default_rolling() -> String {
-    "type_a".into()
-}
-
-// No deny_unknown_fields: serde cannot combine it with `flatten`; the part or
-// effect refuses parameters it does not know, by name.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CohesionSection {
-    pub model: String,
+    pub rolling: toml::Value,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cohesion: Option<toml::Value>,
+    /// The values per material pair, `<name>_pp` and `<name>_pw`.
     #[serde(flatten)]
-    pub params: std::collections::BTreeMap<String, f64>,
+    pub pairs: std::collections::BTreeMap<String, toml::Value>,
+}
+
+fn default_normal() -> toml::Value {
+    toml::Value::String("hertz".into())
+}
+fn default_tangential() -> toml::Value {
+    toml::Value::String("mindlin_no_slip".into())
+}
+fn default_rolling() -> toml::Value {
+    toml::Value::String("type_a".into())
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

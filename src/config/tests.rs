@@ -17,7 +17,7 @@ fn err(text: &str, overrides: &[&str]) -> String {
 fn shipped_configs_load() {
     let p = from_str(PAPER, "paper", &[]).expect("paper.toml is valid");
     assert_eq!(p.fill.count, 1500);
-    assert_eq!(p.contact.restitution_pw, 0.3);
+    assert_eq!(p.contact.pairs["restitution_pw"].as_float(), Some(0.3));
     let m = from_str(EMBEDDED_MINI, "mini", &[]).expect("mini.toml is valid");
     assert_eq!(m.fill.count, 300);
 }

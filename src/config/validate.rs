@@ -15,13 +15,6 @@ fn positive(v: f64, field: &str) -> Result<()> {
     Ok(())
 }
 
-fn unit_interval(v: f64, field: &str) -> Result<()> {
-    if !(v > 0.0 && v <= 1.0) {
-        bail!("{field} = {v}: must lie in (0, 1]");
-    }
-    Ok(())
-}
-
 fn non_negative(v: f64, field: &str) -> Result<()> {
     if !(v >= 0.0 && v.is_finite()) {
         bail!("{field} = {v}: must be zero or positive");
@@ -81,13 +74,8 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     positive(w.shear_modulus_pa, "wall_material.shear_modulus_pa")?;
     poisson(w.poisson_ratio, "wall_material.poisson_ratio")?;
 
-    let k = &c.contact;
-    unit_interval(k.restitution_pp, "contact.restitution_pp")?;
-    unit_interval(k.restitution_pw, "contact.restitution_pw")?;
-    non_negative(k.friction_pp, "contact.friction_pp")?;
-    non_negative(k.friction_pw, "contact.friction_pw")?;
-    non_negative(k.rolling_friction_pp, "contact.rolling_friction_pp")?;
-    non_negative(k.rolling_friction_pw, "contact.rolling_friction_pw")?;
+    // the parts, their parameters and the pair values, by the engine's registry
+    super::contact::check(c)?;
 
     let tr = &c.trough;
     let d = p.diameter_mm;

@@ -1,7 +1,9 @@
-//! Materials and the per-pair contact coefficients, with the equivalent moduli that the
-//! Hertz-Mindlin parts need (as in EDEM and LIGGGHTS).
+//! Materials, the values set per pair of them (restitution, friction, ...), and the
+//! equivalent moduli of a pair. What a contact part derives from these is the part's own
+//! business ([`crate::physics::contact::ContactPart::pair_coefficients`]).
 
 use crate::error::SimError;
+use std::collections::BTreeMap;
 
 /// Index of a material in the [`MaterialTable`].
 pub type MaterialId = u16;
@@ -53,7 +55,8 @@ impl Material {
     }
 }
 
-/// Coefficients set per material pair (the paper has e_pp != e_pt).
+/// The three values the seed paper sets per material pair (it has e_pp != e_pt): a
+/// shorthand for the [`PairValues`] `restitution`, `friction` and `rolling_friction`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairCoefficients {
     /// Coefficient of restitution e, in (0, 1].
@@ -64,65 +67,76 @@ pub struct PairCoefficients {
     pub rolling_friction: f64,
 }
 
-/// What the contact parts read for one material pair, derived once at build time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PairParams {
-    /// E* = 1/((1-nu1^2)/E1 + (1-nu2^2)/E2)
-    pub e_star: f64,
-    /// G* = 1/(2(2-nu1)(1+nu1)/E1 + 2(2-nu2)(1+nu2)/E2)
-    pub g_star: f64,
-    /// beta = ln e / sqrt(ln^2 e + pi^2); negative for e < 1, zero for e = 1.
-    pub beta: f64,
-    pub restitution: f64,
-    pub friction: f64,
-    pub rolling_friction: f64,
-    /// -2 sqrt(5/6) beta sqrt(2 E*): the normal damping force is this times
-    /// sqrt(sqrt(R* delta) m*) v_n (eq. 3 with S_n = 2 E* sqrt(R* delta)).
-    pub damp_n: f64,
-    /// -2 sqrt(5/6) beta sqrt(8 G*): the tangential damping coefficient is this times
-    /// sqrt(sqrt(R* delta) m*) (eq. 4a with S_t = 8 G* sqrt(R* delta)).
-    pub damp_t: f64,
+/// Values set per material pair, by name (`restitution`, `friction`, ...): what the
+/// contact parts derive their per-pair coefficients from, each part taking the values
+/// it declares (see [`crate::physics::contact::Param`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PairValues {
+    pub values: BTreeMap<String, f64>,
+    /// How an error names one of them, `{}` standing for its name (e.g.
+    /// `contact.{}_pw`); without it, `pairs[a,b].{}`.
+    pub field: Option<String>,
 }
 
-impl PairParams {
-    /// The parameters of a pair from its equivalent moduli and coefficients.
-    pub fn derive(
-        e_star: f64,
-        g_star: f64,
-        restitution: f64,
-        friction: f64,
-        rolling_friction: f64,
-    ) -> Self {
-        let beta = damping_beta(restitution);
-        let f = crate::physics::contact::DAMPING_FACTOR * beta;
-        PairParams {
-            e_star,
-            g_star,
-            beta,
-            restitution,
-            friction,
-            rolling_friction,
-            damp_n: f * (2.0 * e_star).sqrt(),
-            damp_t: f * (8.0 * g_star).sqrt(),
+impl PairValues {
+    /// The value `name` set to `v`.
+    pub fn with(mut self, name: &str, v: f64) -> Self {
+        self.values.insert(name.to_string(), v);
+        self
+    }
+
+    /// Errors name a value by `pattern`, `{}` standing for its name.
+    pub fn named(mut self, pattern: &str) -> Self {
+        self.field = Some(pattern.to_string());
+        self
+    }
+
+    /// How an error names value `name` of pair (a, b).
+    pub fn field_of(&self, name: &str, a: usize, b: usize) -> String {
+        match &self.field {
+            Some(p) => p.replace("{}", name),
+            None => format!("pairs[{a},{b}].{name}"),
         }
     }
 }
 
-/// All materials of a simulation and the dense table of their pair parameters.
+impl From<PairCoefficients> for PairValues {
+    fn from(c: PairCoefficients) -> Self {
+        PairValues::default()
+            .with("restitution", c.restitution)
+            .with("friction", c.friction)
+            .with("rolling_friction", c.rolling_friction)
+    }
+}
+
+/// All materials of a simulation and the values set for each pair of them.
 #[derive(Debug, Clone, Default)]
 pub struct MaterialTable {
     materials: Vec<Material>,
-    coefficients: Vec<Option<PairCoefficients>>,
-    params: Vec<PairParams>,
+    pairs: Vec<Option<PairValues>>,
 }
 
-/// beta of eq. (6): ln e / sqrt(ln^2 e + pi^2).
-pub fn damping_beta(restitution: f64) -> f64 {
-    if restitution >= 1.0 {
-        return 0.0;
-    }
-    let l = restitution.ln();
-    l / (l * l + std::f64::consts::PI * std::f64::consts::PI).sqrt()
+/// E* = 1/((1-nu1^2)/E1 + (1-nu2^2)/E2), the equivalent Young's modulus of a pair.
+pub fn equivalent_youngs_modulus(m1: &Material, m2: &Material) -> f64 {
+    let (e1, e2, n1, n2) = (
+        m1.youngs_modulus,
+        m2.youngs_modulus,
+        m1.poisson_ratio,
+        m2.poisson_ratio,
+    );
+    1.0 / ((1.0 - n1 * n1) / e1 + (1.0 - n2 * n2) / e2)
+}
+
+/// G* = 1/(2(2-nu1)(1+nu1)/E1 + 2(2-nu2)(1+nu2)/E2), the equivalent shear modulus of a
+/// pair (as EDEM and LIGGGHTS take it).
+pub fn equivalent_shear_modulus(m1: &Material, m2: &Material) -> f64 {
+    let (e1, e2, n1, n2) = (
+        m1.youngs_modulus,
+        m2.youngs_modulus,
+        m1.poisson_ratio,
+        m2.poisson_ratio,
+    );
+    1.0 / (2.0 * (2.0 - n1) * (1.0 + n1) / e1 + 2.0 * (2.0 - n2) * (1.0 + n2) / e2)
 }
 
 impl MaterialTable {
@@ -133,20 +147,21 @@ impl MaterialTable {
         let mut grown = vec![None; n * n];
         for i in 0..n - 1 {
             for j in 0..n - 1 {
-                grown[i * n + j] = self.coefficients[i * (n - 1) + j];
+                grown[i * n + j] = self.pairs[i * (n - 1) + j].take();
             }
         }
-        self.coefficients = grown;
+        self.pairs = grown;
         (n - 1) as MaterialId
     }
 
-    /// Sets the coefficients of a pair (symmetric).
-    pub fn set_pair(&mut self, a: MaterialId, b: MaterialId, c: PairCoefficients) {
+    /// Sets the values of a pair (symmetric).
+    pub fn set_pair(&mut self, a: MaterialId, b: MaterialId, v: impl Into<PairValues>) {
         let n = self.materials.len();
         let (a, b) = (a as usize, b as usize);
         if a < n && b < n {
-            self.coefficients[a * n + b] = Some(c);
-            self.coefficients[b * n + a] = Some(c);
+            let v = v.into();
+            self.pairs[a * n + b] = Some(v.clone());
+            self.pairs[b * n + a] = Some(v);
         }
     }
 
@@ -162,72 +177,40 @@ impl MaterialTable {
         self.materials.get(id as usize)
     }
 
-    /// Checks every material and pair, and derives the pair parameters.
-    pub fn finalize(&mut self) -> Result<(), SimError> {
+    /// The values of pair (a, b), if set.
+    pub fn pair(&self, a: MaterialId, b: MaterialId) -> Option<&PairValues> {
+        let n = self.materials.len();
+        let (a, b) = (a as usize, b as usize);
+        if a < n && b < n {
+            self.pairs[a * n + b].as_ref()
+        } else {
+            None
+        }
+    }
+
+    /// Checks every material, and that every pair has its values.
+    pub fn finalize(&self) -> Result<(), SimError> {
         let n = self.materials.len();
         for (i, m) in self.materials.iter().enumerate() {
             m.validate(&format!("materials[{i}]"))?;
         }
-        let mut params = Vec::with_capacity(n * n);
         for a in 0..n {
             for b in 0..n {
-                let c = self.coefficients[a * n + b].ok_or_else(|| {
-                    SimError::invalid(
+                if self.pairs[a * n + b].is_none() {
+                    return Err(SimError::invalid(
                         format!("pairs[{a},{b}]"),
-                        "no contact coefficients set for this material pair",
-                    )
-                })?;
-                let field = format!("pairs[{a},{b}]");
-                if !(c.restitution > 0.0 && c.restitution <= 1.0) {
-                    return Err(SimError::invalid(
-                        format!("{field}.restitution"),
-                        "must lie in (0, 1]",
+                        "no contact values set for this material pair",
                     ));
                 }
-                if !(c.friction >= 0.0 && c.friction.is_finite()) {
-                    return Err(SimError::invalid(
-                        format!("{field}.friction"),
-                        "must be >= 0",
-                    ));
-                }
-                if !(c.rolling_friction >= 0.0 && c.rolling_friction.is_finite()) {
-                    return Err(SimError::invalid(
-                        format!("{field}.rolling_friction"),
-                        "must be >= 0",
-                    ));
-                }
-                let (m1, m2) = (self.materials[a], self.materials[b]);
-                let (e1, e2, n1, n2) = (
-                    m1.youngs_modulus,
-                    m2.youngs_modulus,
-                    m1.poisson_ratio,
-                    m2.poisson_ratio,
-                );
-                let e_star = 1.0 / ((1.0 - n1 * n1) / e1 + (1.0 - n2 * n2) / e2);
-                let g_star =
-                    1.0 / (2.0 * (2.0 - n1) * (1.0 + n1) / e1 + 2.0 * (2.0 - n2) * (1.0 + n2) / e2);
-                params.push(PairParams::derive(
-                    e_star,
-                    g_star,
-                    c.restitution,
-                    c.friction,
-                    c.rolling_friction,
-                ));
             }
         }
-        self.params = params;
         Ok(())
     }
 
-    /// Index of the pair (a, b) in [`MaterialTable::params`].
+    /// Index of the pair (a, b) in a contact model's coefficient table.
     #[inline]
     pub fn pair_index(&self, a: MaterialId, b: MaterialId) -> u32 {
         (a as usize * self.materials.len() + b as usize) as u32
-    }
-
-    /// The derived parameters, indexed by [`MaterialTable::pair_index`].
-    pub fn params(&self) -> &[PairParams] {
-        &self.params
     }
 }
 
@@ -264,11 +247,14 @@ mod tests {
             },
         );
         t.finalize().expect("valid");
-        let p = t.params()[t.pair_index(a, a) as usize];
+        let (e_star, g_star) = (
+            equivalent_youngs_modulus(&m, &m),
+            equivalent_shear_modulus(&m, &m),
+        );
         // E* = E / (2(1-nu^2)), G* = E / (4(2-nu)(1+nu))  (rel. 1e-12)
-        assert!((p.e_star - 1e8 / (2.0 * (1.0 - 0.0625))).abs() / p.e_star < 1e-12);
-        assert!((p.g_star - 1e8 / (4.0 * 1.75 * 1.25)).abs() / p.g_star < 1e-12);
-        assert!(p.beta < 0.0);
+        assert!((e_star - 1e8 / (2.0 * (1.0 - 0.0625))).abs() / e_star < 1e-12);
+        assert!((g_star - 1e8 / (4.0 * 1.75 * 1.25)).abs() / g_star < 1e-12);
+        assert_eq!(t.pair(a, a).map(|v| v.values["friction"]), Some(0.5));
     }
 
     #[test]

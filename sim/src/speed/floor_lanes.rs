@@ -44,8 +44,24 @@ pub(crate) struct Window {
     beyond: f64,
 }
 
+/// A floor's segments four at a time: one window per tooth, and one for the part after
+/// the last tooth. Made once per floor, by the wall contacts stage.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Lanes {
+    windows: Vec<Window>,
+}
+
+impl Lanes {
+    pub fn of(st: &Sawtooth) -> Self {
+        let segs: Vec<SegmentTest> = (0..st.segment_count()).map(|s| st.segment(s)).collect();
+        Lanes {
+            windows: windows(&segs),
+        }
+    }
+}
+
 /// One window per tooth, and one for the part after the last tooth.
-pub(crate) fn windows(segs: &[SegmentTest]) -> Vec<Window> {
+fn windows(segs: &[SegmentTest]) -> Vec<Window> {
     // past the last segment: one that never starts
     let empty = SegmentTest {
         x0: f64::INFINITY,
@@ -91,9 +107,11 @@ struct Touched {
 /// The hits of beads `beads` (positions less `disp`: the floor's frame) with the floor,
 /// bead by bead and in increasing feature within a bead (as [`Sawtooth::hits`] gives
 /// them), added to `out` with their bead; on AVX2 where `isa` has it.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn floor_hits_widest(
     isa: crate::speed::isa::Isa,
     st: &Sawtooth,
+    lanes: &Lanes,
     beads: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
@@ -105,10 +123,10 @@ pub(crate) fn floor_hits_widest(
     if isa != Isa::Baseline && Isa::Avx2.supported() {
         // SAFETY: the CPU has AVX2, checked just above.
         #[allow(unsafe_code)]
-        return unsafe { floor_hits_avx2(st, beads, pos, disp, radius, out) };
+        return unsafe { floor_hits_avx2(st, lanes, beads, pos, disp, radius, out) };
     }
     let _ = isa;
-    floor_hits(st, beads, pos, disp, radius, out, test_window)
+    floor_hits(st, lanes, beads, pos, disp, radius, out, test_window)
 }
 
 /// [`floor_hits`] with the window test in AVX2 vectors; unsafe only because it must not
@@ -118,22 +136,34 @@ pub(crate) fn floor_hits_widest(
 #[allow(unsafe_code)]
 unsafe fn floor_hits_avx2(
     st: &Sawtooth,
+    lanes: &Lanes,
     beads: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
     radius: &[f64],
     out: &mut Vec<(u32, WallHit)>,
 ) {
-    floor_hits(st, beads, pos, disp, radius, out, |w, px, pz, r, x_hi| {
-        // SAFETY: this function runs only where AVX2 is
-        unsafe { test_window_avx2(w, px, pz, r, x_hi) }
-    })
+    floor_hits(
+        st,
+        lanes,
+        beads,
+        pos,
+        disp,
+        radius,
+        out,
+        |w, px, pz, r, x_hi| {
+            // SAFETY: this function runs only where AVX2 is
+            unsafe { test_window_avx2(w, px, pz, r, x_hi) }
+        },
+    )
 }
 
 /// The loop over the beads, with `test` for a window.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn floor_hits(
     st: &Sawtooth,
+    lanes: &Lanes,
     beads: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
@@ -142,7 +172,7 @@ fn floor_hits(
     test: impl Fn(&Window, f64, f64, f64, f64) -> Touched,
 ) {
     let (height, length, inv_period, widen) = st.query_bounds();
-    let wins = st.windows();
+    let wins = &lanes.windows;
     let mut one = Vec::new();
     for &k in beads {
         let i = k as usize;
@@ -363,14 +393,32 @@ mod tests {
             for isa in crate::speed::isa::Isa::available() {
                 let mut got = vec![(9, expect[0].1)];
                 got.clear();
-                floor_hits_widest(isa, st, &beads, pos.view(), disp, &radius, &mut got);
+                floor_hits_widest(
+                    isa,
+                    st,
+                    &Lanes::of(st),
+                    &beads,
+                    pos.view(),
+                    disp,
+                    &radius,
+                    &mut got,
+                );
                 assert!(same_bits(&got, &expect), "{isa:?}");
             }
             // a subset of the beads gives the subset of the hits
             let odd: Vec<u32> = beads.iter().copied().filter(|b| b % 2 == 1).collect();
             let mut got = Vec::new();
             let isa = crate::speed::isa::Isa::detected();
-            floor_hits_widest(isa, st, &odd, pos.view(), disp, &radius, &mut got);
+            floor_hits_widest(
+                isa,
+                st,
+                &Lanes::of(st),
+                &odd,
+                pos.view(),
+                disp,
+                &radius,
+                &mut got,
+            );
             let want: Vec<_> = expect.iter().copied().filter(|(b, _)| b % 2 == 1).collect();
             assert!(same_bits(&got, &want));
         }
@@ -379,7 +427,7 @@ mod tests {
     #[test]
     fn windows_hold_four_segments_and_where_the_next_starts() {
         let st = Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.0105).expect("valid");
-        let w = st.windows();
+        let w = &Lanes::of(&st).windows;
         // 10 teeth and a flat remainder: 21 segments, windows for teeth 0..=10 and one more
         assert_eq!(w.len(), 12);
         assert_eq!(w[0].x0[1], st.segment(1).x0);

@@ -50,3 +50,52 @@ impl Isa {
         }
     }
 }
+
+/// Defines `$name(isa, ...)`, which runs the `#[inline(always)]` function `$body`
+/// compiled for instruction set `isa` (callers pass [`Isa::detected`]; a level the CPU
+/// lacks runs the baseline), so that the loops it inlines are vectorised at that width;
+/// the same bits at every width (see [`Isa`]).
+///
+/// [`Isa`]: crate::speed::isa::Isa
+/// [`Isa::detected`]: crate::speed::isa::Isa::detected
+macro_rules! widest {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty = $body:path) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name(isa: $crate::speed::isa::Isa, $($arg: $ty),*) -> $ret {
+            /// The body compiled for AVX-512F; unsafe only because it must not run on
+            /// a CPU without it.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            #[allow(unsafe_code, clippy::too_many_arguments)]
+            unsafe fn avx512($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            /// The body compiled for AVX2; unsafe only because it must not run on a
+            /// CPU without it.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(unsafe_code, clippy::too_many_arguments)]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            match isa {
+                $crate::speed::isa::Isa::Avx512 if isa.supported() => {
+                    // SAFETY: the CPU has AVX-512F, checked by `supported` just above.
+                    #[allow(unsafe_code)]
+                    return unsafe { avx512($($arg),*) };
+                }
+                $crate::speed::isa::Isa::Avx2 if isa.supported() => {
+                    // SAFETY: the CPU has AVX2, checked by `supported` just above.
+                    #[allow(unsafe_code)]
+                    return unsafe { avx2($($arg),*) };
+                }
+                _ => {}
+            }
+            let _ = isa;
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use widest;

@@ -22,3 +22,4 @@ pub mod reorder;
 pub mod sleeping_pairs;
 pub mod soa;
 pub mod split;
+pub(crate) mod threads;

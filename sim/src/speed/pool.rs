@@ -1,7 +1,7 @@
-//! A fixed team of threads for the engine's parallel stages. Part c of every stage runs
+//! A fixed pool of threads for the engine's parallel stages. Part c of every stage runs
 //! on thread c (part 0 on the caller), so each thread works on the same beads from stage
 //! to stage and step to step, and they stay in its core's cache. While a stretch of steps
-//! runs the other threads spin between stages (the team is "hot"); otherwise they sleep.
+//! runs the other threads spin between stages (the pool is "hot"); otherwise they sleep.
 //!
 //! Why not rayon: on the paper's 1500 beads a stage lasts a few to some tens of
 //! microseconds. Through `rayon` (a worker spinning on `yield_now`, stealing each stage's
@@ -21,12 +21,12 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::{self, JoinHandle};
 
-/// Stages whose times a team keeps apart.
+/// Stages whose times a pool keeps apart.
 pub const STAGES: usize = 4;
-/// The engine's parallel stages, as [`Team::map`] is told them.
+/// The engine's parallel stages, as [`Pool::map`] is told them.
 pub const STAGE_FIRST: usize = 0;
 pub const STAGE_PAIRS: usize = 1;
-pub const STAGE_BEADS: usize = 2;
+pub const STAGE_WALLS: usize = 2;
 
 /// Spins of an idle thread (outside a stretch of steps) before it sleeps: some
 /// milliseconds, so that steps called one by one still find it awake.
@@ -62,11 +62,11 @@ impl<T> std::ops::Deref for OwnLine<T> {
     }
 }
 
-// SAFETY: `task` is written only by the team's owner, before it raises `posted` and
+// SAFETY: `task` is written only by the pool's owner, before it raises `posted` and
 // while `finished` equals `posted` (the thread is not reading it); the thread reads it
 // only after seeing the raised `posted` and before raising `finished`. The release and
 // acquire operations on those counters order every access, so no two ever overlap. The
-// job behind the pointer is `Sync` (see `Team::map`).
+// job behind the pointer is `Sync` (see `Pool::map`).
 unsafe impl Sync for Seat {}
 // SAFETY: as above; the pointer is only followed under that protocol.
 unsafe impl Send for Seat {}
@@ -75,11 +75,11 @@ struct Shared {
     seats: Vec<Seat>,
     hot: AtomicBool,
     quit: AtomicBool,
-    /// Parts a worker started late (see [`Team::take_late`]).
+    /// Parts a worker started late (see [`Pool::take_late`]).
     late: AtomicU64,
 }
 
-/// One parallel stage's split since [`Team::reset_parts`]: how many times it was split
+/// One parallel stage's split since [`Pool::reset_parts`]: how many times it was split
 /// among the threads, and the seconds each thread's part took in all (`seconds[c]`:
 /// thread c).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -89,30 +89,30 @@ pub struct StageParts {
 }
 
 /// The threads of a simulation: the caller plus `threads - 1` workers.
-pub struct Team {
+pub struct Pool {
     shared: Arc<Shared>,
     workers: Vec<JoinHandle<()>>,
-    /// Nanoseconds spent in part c of stage s since [`Team::take_busy`], at
+    /// Nanoseconds spent in part c of stage s since [`Pool::take_busy`], at
     /// `s * threads + c`.
     busy: Vec<AtomicU64>,
-    /// The same since [`Team::reset_parts`], and how often each stage was split
-    /// (`runs[s]`): what [`Team::parts`] reports. Written by the owner only.
+    /// The same since [`Pool::reset_parts`], and how often each stage was split
+    /// (`runs[s]`): what [`Pool::parts`] reports. Written by the owner only.
     total: Vec<AtomicU64>,
     runs: Vec<AtomicU64>,
     /// A worker's part that starts this long after it was posted is late ([`LATE`]).
     late_after: std::time::Duration,
 }
 
-impl std::fmt::Debug for Team {
+impl std::fmt::Debug for Pool {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Team")
+        f.debug_struct("Pool")
             .field("threads", &self.threads())
             .finish()
     }
 }
 
-impl Team {
-    /// A team of `threads` threads (at least one: the caller).
+impl Pool {
+    /// A pool of `threads` threads (at least one: the caller).
     pub fn new(threads: usize) -> std::io::Result<Self> {
         let extra = threads.max(1) - 1;
         let shared = Arc::new(Shared {
@@ -137,7 +137,7 @@ impl Team {
             match spawned {
                 Ok(h) => workers.push(h),
                 Err(e) => {
-                    let team = Team {
+                    let pool = Pool {
                         shared,
                         workers,
                         busy: Vec::new(),
@@ -145,13 +145,13 @@ impl Team {
                         runs: Vec::new(),
                         late_after: LATE,
                     };
-                    drop(team);
+                    drop(pool);
                     return Err(e);
                 }
             }
         }
         let counters = |n: usize| (0..n).map(|_| AtomicU64::new(0)).collect();
-        Ok(Team {
+        Ok(Pool {
             shared,
             workers,
             busy: counters(STAGES * (extra + 1)),
@@ -162,7 +162,7 @@ impl Team {
     }
 
     /// Per stage (below [`STAGES`]), the times its parts took since the last
-    /// [`Team::reset_parts`] (part c is thread c's) and how many times it was split among
+    /// [`Pool::reset_parts`] (part c is thread c's) and how many times it was split among
     /// the threads; a stage run on one thread adds nothing. What two threads' times say
     /// about the split: equal parts are a balanced stage, and a part that takes nearly
     /// what one thread takes over all the beads is a thread slowed by what the threads
@@ -182,7 +182,7 @@ impl Team {
             .collect()
     }
 
-    /// Starts [`Team::parts`] from zero.
+    /// Starts [`Pool::parts`] from zero.
     pub fn reset_parts(&self) {
         for c in self.total.iter().chain(&self.runs) {
             c.store(0, Ordering::Relaxed);
@@ -239,9 +239,9 @@ impl Team {
     }
 
     /// Runs `f(c, parts[c])` for every part, part c on thread c (part 0 here; parts
-    /// beyond the team's threads here too, after it), and returns the results in part
+    /// beyond the pool's threads here too, after it), and returns the results in part
     /// order; the parts' times are added to `stage`'s (below [`STAGES`]; see
-    /// [`Team::take_busy`]). A panic in any part is raised here once all parts have
+    /// [`Pool::take_busy`]). A panic in any part is raised here once all parts have
     /// stopped.
     pub fn map<P, R, F>(&self, stage: usize, parts: Vec<P>, f: &F) -> Vec<R>
     where
@@ -313,14 +313,14 @@ impl Team {
                     out.push(r);
                 }
                 Some((Err(p), _)) => panic::resume_unwind(p),
-                None => unreachable!("every part of a team job runs"),
+                None => unreachable!("every part of a pool job runs"),
             }
         }
         out
     }
 }
 
-impl Drop for Team {
+impl Drop for Pool {
     fn drop(&mut self) {
         self.shared.quit.store(true, Ordering::SeqCst);
         for h in &self.workers {
@@ -333,8 +333,8 @@ impl Drop for Team {
     }
 }
 
-/// The team is hot while this lives.
-pub struct Stretch<'a>(&'a Team);
+/// The pool is hot while this lives.
+pub struct Stretch<'a>(&'a Pool);
 
 impl Drop for Stretch<'_> {
     fn drop(&mut self) {
@@ -345,7 +345,7 @@ impl Drop for Stretch<'_> {
 /// A part's result (or its panic) and its time in nanoseconds.
 type Done<R> = (thread::Result<R>, u64);
 
-/// A stage handed to the team: its parts, their results, the function.
+/// A stage handed to the pool: its parts, their results, the function.
 struct Job<'f, P, R, F> {
     posted_at: std::time::Instant,
     late_after: std::time::Duration,
@@ -467,13 +467,13 @@ mod tests {
 
     #[test]
     fn parts_run_on_their_own_threads_in_order() {
-        let team = Team::new(3).expect("threads");
+        let pool = Pool::new(3).expect("threads");
         let me = thread::current().id();
         for hot in [false, true] {
-            let _s = hot.then(|| team.stretch());
+            let _s = hot.then(|| pool.stretch());
             for round in 0..200u64 {
                 let parts: Vec<(u64, Vec<u64>)> = (0..5).map(|c| (round, vec![c; 10])).collect();
-                let out = team.map(0, parts, &|c, (r, mut v): (u64, Vec<u64>)| {
+                let out = pool.map(0, parts, &|c, (r, mut v): (u64, Vec<u64>)| {
                     v.iter_mut().for_each(|x| *x += r);
                     (c, v.iter().sum::<u64>(), thread::current().id())
                 });
@@ -490,15 +490,15 @@ mod tests {
 
     #[test]
     fn each_thread_s_part_times_add_up_until_reset() {
-        let team = Team::new(2).expect("threads");
+        let pool = Pool::new(2).expect("threads");
         let nap = |ms: u64| thread::sleep(std::time::Duration::from_millis(ms));
         for _ in 0..3 {
-            team.map(STAGE_PAIRS, vec![2u64, 6], &|_, ms: u64| nap(ms));
+            pool.map(STAGE_PAIRS, vec![2u64, 6], &|_, ms: u64| nap(ms));
         }
         // the balancer's times are taken apart from these
         let mut busy = Vec::new();
-        team.take_busy(&mut busy);
-        let parts = team.parts();
+        pool.take_busy(&mut busy);
+        let parts = pool.parts();
         assert_eq!(parts.len(), STAGES);
         assert_eq!(parts[STAGE_PAIRS].runs, 3);
         let s = &parts[STAGE_PAIRS].seconds;
@@ -512,13 +512,13 @@ mod tests {
                 seconds: vec![0.0, 0.0]
             }
         );
-        team.reset_parts();
-        assert!(team
+        pool.reset_parts();
+        assert!(pool
             .parts()
             .iter()
             .all(|p| p.runs == 0 && p.seconds.iter().all(|&x| x == 0.0)));
-        // a team of one splits nothing
-        let one = Team::new(1).expect("threads");
+        // a pool of one splits nothing
+        let one = Pool::new(1).expect("threads");
         one.map(STAGE_PAIRS, vec![1, 2], &|_, x: i32| x);
         assert_eq!(
             one.parts()[STAGE_PAIRS],
@@ -531,43 +531,43 @@ mod tests {
 
     #[test]
     fn a_panicking_part_is_raised_after_all_parts_stop() {
-        let team = Team::new(2).expect("threads");
+        let pool = Pool::new(2).expect("threads");
         let ran = AtomicU64::new(0);
         let r = panic::catch_unwind(AssertUnwindSafe(|| {
-            team.map(0, vec![0, 1], &|c, _: i32| {
+            pool.map(0, vec![0, 1], &|c, _: i32| {
                 ran.fetch_add(1, Ordering::SeqCst);
                 assert!(c == 0, "part {c} fails");
             })
         }));
         assert!(r.is_err());
         assert_eq!(ran.load(Ordering::SeqCst), 2);
-        // and the team still works
-        assert_eq!(team.map(1, vec![1, 2], &|_, x: i32| x * 2), [2, 4]);
+        // and the pool still works
+        assert_eq!(pool.map(1, vec![1, 2], &|_, x: i32| x * 2), [2, 4]);
     }
 
     #[test]
     fn a_worker_that_starts_late_is_counted() {
         // with no delay allowed every worker part is late, with an hour none is (the
         // real threshold's verdict depends on the machine's load)
-        let mut team = Team::new(3).expect("threads");
-        team.late_after = std::time::Duration::ZERO;
+        let mut pool = Pool::new(3).expect("threads");
+        pool.late_after = std::time::Duration::ZERO;
         for _ in 0..10 {
-            team.map(0, vec![0u64; 3], &|_, _| ());
+            pool.map(0, vec![0u64; 3], &|_, _| ());
         }
-        assert_eq!((team.take_late(), team.take_late()), (20, 0));
-        team.late_after = std::time::Duration::from_secs(3600);
-        team.map(0, vec![0u64; 3], &|_, _| ());
-        assert_eq!(team.take_late(), 0);
+        assert_eq!((pool.take_late(), pool.take_late()), (20, 0));
+        pool.late_after = std::time::Duration::from_secs(3600);
+        pool.map(0, vec![0u64; 3], &|_, _| ());
+        assert_eq!(pool.take_late(), 0);
     }
 
     #[test]
     fn a_sleeping_worker_wakes_for_a_part() {
-        let team = Team::new(2).expect("threads");
+        let pool = Pool::new(2).expect("threads");
         // long enough for the worker to have gone to sleep
         thread::sleep(std::time::Duration::from_millis(200));
-        assert_eq!(team.map(3, vec![1, 2], &|_, x: i32| x + 1), [2, 3]);
+        assert_eq!(pool.map(3, vec![1, 2], &|_, x: i32| x + 1), [2, 3]);
         assert_eq!(
-            Team::new(1).expect("one").map(0, vec![5], &|_, x: i32| x),
+            Pool::new(1).expect("one").map(0, vec![5], &|_, x: i32| x),
             [5]
         );
     }

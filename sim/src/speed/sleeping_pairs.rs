@@ -50,6 +50,14 @@ impl PairWake {
         self.slack = 2.0 * (largest + skin.abs() + 1.0) * f64::EPSILON;
     }
 
+    /// Listed pairs asleep at the present travel.
+    pub fn asleep(&self) -> usize {
+        self.wake
+            .iter()
+            .filter(|&&w| !awake(self.travel, w))
+            .count()
+    }
+
     /// Whether the wake-ups are for a list of `pairs` pairs.
     pub fn fits(&self, pairs: usize) -> bool {
         self.wake.len() == pairs

@@ -173,6 +173,13 @@ pub struct Vec3sRef<'a> {
 }
 
 impl<'a> Vec3sRef<'a> {
+    /// No vectors.
+    pub const EMPTY: Vec3sRef<'static> = Vec3sRef {
+        x: &[],
+        y: &[],
+        z: &[],
+    };
+
     pub fn len(&self) -> usize {
         self.x.len()
     }
@@ -279,6 +286,15 @@ impl<'a> Vec3sMut<'a> {
     /// The same vectors, writable, for a shorter time.
     pub fn reborrow(&mut self) -> Vec3sMut<'_> {
         Vec3sMut {
+            x: self.x,
+            y: self.y,
+            z: self.z,
+        }
+    }
+
+    /// The same vectors, read-only, for as long as these.
+    pub fn into_ref(self) -> Vec3sRef<'a> {
+        Vec3sRef {
             x: self.x,
             y: self.y,
             z: self.z,

@@ -1,59 +1,75 @@
-//! The step as a pipeline of named, timed stages, so that a profile reads like the
-//! algorithm (rapier's `counters/stages_counters.rs` habit).
+//! The step's stages, one module each, in the order [`crate::Simulation::step`] calls
+//! them; each is timed under its [`Stage`], so that a profile and the code read the same
+//! (rapier's `counters/stages_counters.rs` habit).
+//!
+//! | stage | module | what it does |
+//! | --- | --- | --- |
+//! | [`Stage::Exchange`] | [`exchange`] | sinks take out particles past them; inserters add the batch due |
+//! | [`Stage::FirstHalf`] | [`first_half`] | first half kick, drift, the neighbour list's displacement check |
+//! | [`Stage::WallMotion`] | [`wall_motion`] | every wall body to its state at the step's end |
+//! | [`Stage::NeighborSearch`] | [`neighbor_search`] | the Verlet list rebuilt when due ([`neighbor_list`], [`cell_grid`]); the walls each particle may touch ([`near_walls`]) |
+//! | [`Stage::PairContacts`] | [`pair_contacts`] | the listed pairs that touch, through the contact kernel |
+//! | [`Stage::WallContacts`] | [`wall_contacts`] | each particle's wall contacts, then gravity and the second half kick ([`wall_contacts::gravity_and_kick`]) |
+//! | [`Stage::BodyForces`] | [`body_forces`] | the body-force effects, then the second half kick they delay |
+//! | [`Stage::StateCheck`] | [`state_check`] | overlaps, speeds and finite state, naming the particle |
+//! | [`Stage::Observers`] | (hooks) | every [`crate::hooks::Observer`] |
+//!
+//! The contacts' history from one step to the next is kept in [`contact_history`].
 
+pub mod body_forces;
 pub mod cell_grid;
 pub mod contact_history;
+pub mod exchange;
+pub mod first_half;
+pub mod near_walls;
 pub mod neighbor_list;
+pub mod neighbor_search;
 pub mod pair_contacts;
 pub mod state_check;
 pub mod wall_contacts;
+pub mod wall_motion;
 
 use std::time::{Duration, Instant};
 
 /// The stages of one step, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
-    /// Insertion and removal (sinks).
     Exchange,
-    /// First half kick and drift, with the neighbour-list displacement check.
-    IntegrateFirst,
+    FirstHalf,
     WallMotion,
     NeighborSearch,
-    /// Pair contacts over the Verlet list (and, on one thread, their force sums).
     PairContacts,
-    /// One pass per bead: its pair-force sum (with threads), its wall contacts, gravity
-    /// and, without body forces, the second half kick.
     WallContacts,
     BodyForces,
-    /// The state check, and the second half kick when body forces run after the wall
-    /// pass (otherwise the kick is part of [`Stage::WallContacts`]).
-    IntegrateSecond,
+    StateCheck,
     Observers,
 }
 
 impl Stage {
     pub const ALL: [Stage; 9] = [
         Stage::Exchange,
-        Stage::IntegrateFirst,
+        Stage::FirstHalf,
         Stage::WallMotion,
         Stage::NeighborSearch,
         Stage::PairContacts,
         Stage::WallContacts,
         Stage::BodyForces,
-        Stage::IntegrateSecond,
+        Stage::StateCheck,
         Stage::Observers,
     ];
 
+    /// Its name in profiles and `summary.json`: the name of its module, in words, and
+    /// what else it does.
     pub fn name(self) -> &'static str {
         match self {
             Stage::Exchange => "exchange",
-            Stage::IntegrateFirst => "first kick, drift, list check",
+            Stage::FirstHalf => "first half (kick, drift, list check)",
             Stage::WallMotion => "wall motion",
             Stage::NeighborSearch => "neighbour search",
             Stage::PairContacts => "pair contacts",
-            Stage::WallContacts => "wall contacts, force sums, second kick",
-            Stage::BodyForces => "body forces",
-            Stage::IntegrateSecond => "state check (second kick with body forces)",
+            Stage::WallContacts => "wall contacts (with gravity and the second half kick)",
+            Stage::BodyForces => "body forces (and the second half kick after them)",
+            Stage::StateCheck => "state check",
             Stage::Observers => "observers",
         }
     }
@@ -67,6 +83,7 @@ pub struct StageTimers {
 }
 
 impl StageTimers {
+    /// Adds the time since `since` to `stage`'s; returns now, the next stage's start.
     pub fn add(&mut self, stage: Stage, since: Instant) -> Instant {
         let now = Instant::now();
         self.total[stage as usize] += now - since;

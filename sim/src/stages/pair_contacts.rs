@@ -7,131 +7,148 @@
 //! are the same bits for any thread count (no float atomics, no order that depends on
 //! timing).
 
-use crate::particles::Particles;
-use crate::physics::contact::kernel::{Block, Geometry, Kernel};
-use crate::physics::contact::PartContext;
+use crate::particles::{Particles, ReadView, WriteView};
+use crate::physics::contact::kernel::{Block, Kernel};
+use crate::physics::contact::{Coefficients, Geometry, History, PartContext, MAX_HISTORY};
 use crate::physics::material::{MaterialId, MaterialTable};
-use crate::speed::pool::Team;
+use crate::speed::isa::{widest, Isa};
+use crate::speed::pool::{Pool, STAGE_PAIRS};
 use crate::speed::sleeping_pairs::{self, PairWake};
 use crate::speed::soa::{take_front, Vec3sMut, Vec3sRef};
 use crate::speed::split::Split;
-use crate::stages::contact_history::{History, PairHistory};
+use crate::stages::contact_history::PairHistory;
+use crate::stages::state_check::Worst;
 
-/// Largest overlap / radius seen, and which particle (by id); the first one in stage
-/// order wins ties, so it does not depend on threads.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Worst {
-    pub fraction: f64,
-    pub id: u64,
+/// The stage's own state from step to step: the listed pairs' history, which of them
+/// sleep, and one reusable kernel block per thread.
+#[derive(Debug)]
+pub(crate) struct PairContacts {
+    pub hist: PairHistory,
+    /// Which listed pairs the stage may skip, made again with the list.
+    pub wake: PairWake,
+    /// Let pairs sleep (off: every listed pair is tested each step).
+    pub sleep: bool,
+    blocks: Vec<Box<Block>>,
 }
 
-impl Worst {
-    /// Notes an overlap of a particle of radius `r`; divides only when it is a new
-    /// worst, so the common case costs a multiply.
-    #[inline(always)]
-    pub fn see(&mut self, overlap: f64, r: f64, id: u64) {
-        if overlap > self.fraction * r {
-            let fraction = overlap / r;
-            if fraction > self.fraction {
-                *self = Worst { fraction, id };
-            }
+impl PairContacts {
+    pub fn new(stride: usize) -> Self {
+        PairContacts {
+            hist: PairHistory::new(stride),
+            wake: PairWake::default(),
+            sleep: true,
+            blocks: Vec::new(),
         }
     }
 
-    /// Combines with a later stage or chunk.
-    pub fn then(self, later: Worst) -> Worst {
-        if later.fraction > self.fraction {
-            later
-        } else {
-            self
-        }
+    /// Adds the first half's drift to the sleeping pairs' travel: no particle moved more
+    /// than `fastest` (its largest |vx| + |vy| + |vz|) times `dt`. With sleeping off, a
+    /// travel of NaN wakes every pair.
+    pub fn advance(&mut self, fastest: f64, dt: f64) {
+        let fastest = if self.sleep { fastest } else { f64::NAN };
+        self.wake.advance(fastest, dt);
+    }
+
+    /// Pairs that touched at the last evaluation.
+    pub fn touching(&self) -> usize {
+        self.hist.touching.iter().filter(|t| **t).count()
     }
 }
 
-/// What the pair stage reads.
-pub struct PairInputs<'a> {
-    pub id: &'a [u64],
-    pub pos: Vec3sRef<'a>,
-    pub vel: Vec3sRef<'a>,
-    pub omega: Vec3sRef<'a>,
-    pub radius: &'a [f64],
-    pub mass: &'a [f64],
-    pub material: &'a [MaterialId],
+/// What the stage reads.
+struct PairInputs<'a> {
+    read: ReadView<'a>,
+    vel: Vec3sRef<'a>,
+    omega: Vec3sRef<'a>,
+    materials: &'a MaterialTable,
+    coefficients: &'a [Coefficients],
+    ctx: PartContext,
+    pairs: &'a [[u32; 2]],
+}
+
+/// Per-particle sums the stage adds its outputs to (zeroed by the first half), each
+/// particle's in list order.
+struct Sums<'a> {
+    force: Vec3sMut<'a>,
+    torque: Vec3sMut<'a>,
+    spin: &'a mut [f64],
+}
+
+/// The model's side of the stage: its kernel, coefficients and the step.
+pub(crate) struct Physics<'a, K> {
+    pub kernel: &'a K,
     pub materials: &'a MaterialTable,
-    pub ctx: PartContext<'a>,
-    pub pairs: &'a [[u32; 2]],
+    pub coefficients: &'a [Coefficients],
+    pub ctx: PartContext,
 }
 
-/// Per-bead sums the pair stage adds its outputs to (zeroed by the caller), each bead's
-/// in list order.
-pub struct Sums<'a> {
-    pub force: Vec3sMut<'a>,
-    pub torque: Vec3sMut<'a>,
-    pub spin: &'a mut [f64],
+/// Runs the kernel over every pair of `pairs` (the Verlet list) that touches and adds
+/// its outputs to the particles' force sums; afterwards `state.hist.touching[k]` says
+/// whether pair k touches this step. Sleeping pairs are not tested, and those tested and
+/// found apart get a new wake-up. With `chunks` > 1 the particles are split as `split`
+/// says (as planned, or evenly if not planned for these particles), one range per
+/// thread of `pool`.
+pub(crate) fn run<K: Kernel>(
+    physics: &Physics<'_, K>,
+    particles: &mut Particles,
+    pairs: &[[u32; 2]],
+    state: &mut PairContacts,
+    split: &mut Split,
+    pool: &Pool,
+    chunks: usize,
+) -> Worst {
+    let (read, write) = particles.views();
+    let WriteView {
+        vel,
+        omega,
+        force,
+        torque,
+        spin,
+    } = write;
+    let inp = PairInputs {
+        read,
+        vel: vel.into_ref(),
+        omega: omega.into_ref(),
+        materials: physics.materials,
+        coefficients: physics.coefficients,
+        ctx: physics.ctx,
+        pairs,
+    };
+    let sums = Sums {
+        force,
+        torque,
+        spin,
+    };
+    let PairContacts {
+        hist, wake, blocks, ..
+    } = state;
+    pair_contacts(
+        physics.kernel,
+        &inp,
+        hist,
+        wake,
+        split,
+        blocks,
+        pool,
+        chunks,
+        sums,
+    )
 }
 
-impl<'a> PairInputs<'a> {
-    /// Splits the particles into what the stage reads and the sums it may add to.
-    pub fn split(
-        p: &'a mut Particles,
-        materials: &'a MaterialTable,
-        ctx: PartContext<'a>,
-        pairs: &'a [[u32; 2]],
-    ) -> (Self, Sums<'a>) {
-        let Particles {
-            id,
-            pos,
-            vel,
-            omega,
-            force,
-            torque,
-            spin_resist,
-            radius,
-            mass,
-            material,
-            ..
-        } = p;
-        (
-            PairInputs {
-                id,
-                pos: pos.view(),
-                vel: vel.view(),
-                omega: omega.view(),
-                radius,
-                mass,
-                material,
-                materials,
-                ctx,
-                pairs,
-            },
-            Sums {
-                force: force.view_mut(),
-                torque: torque.view_mut(),
-                spin: spin_resist,
-            },
-        )
-    }
-}
-
-/// Runs the kernel over every listed pair that touches and adds its outputs to `sums`
-/// (zeroed by the caller); afterwards `hist.touching[k]` says whether pair k touches
-/// this step. Pairs asleep in `wake` (one wake-up per listed pair) are not tested, and
-/// those tested and found apart get a new wake-up. With `chunks` > 1 the beads are
-/// split as [`Split`] says (as planned, or evenly if not planned for these beads), one
-/// chunk per thread; `blocks` holds one reusable block per chunk.
+/// [`run`] on the stage's inputs; `blocks` holds one reusable block per chunk.
 #[allow(clippy::too_many_arguments)]
-pub fn pair_contacts<K: Kernel>(
+fn pair_contacts<K: Kernel>(
     kernel: &K,
     inp: &PairInputs<'_>,
     hist: &mut PairHistory,
     wake: &mut PairWake,
     split: &mut Split,
     blocks: &mut Vec<Box<Block>>,
-    team: &Team,
+    pool: &Pool,
     chunks: usize,
     mut sums: Sums<'_>,
 ) -> Worst {
-    let nb = inp.radius.len();
+    let nb = inp.read.radius.len();
     let travel = wake.travel;
     if blocks.is_empty() {
         blocks.push(Block::new(hist.stride));
@@ -179,14 +196,11 @@ pub fn pair_contacts<K: Kernel>(
         parts.extend(blocks.next().map(|block| ((d, t, wk, s), block)));
     }
     let split = &*split;
-    team.map(crate::speed::pool::STAGE_PAIRS, parts, &|c,
-                                                       (
+    pool.map(STAGE_PAIRS, parts, &|c,
+                                   (
         (data, touching, wk, mut s),
         block,
-    ): (
-        _,
-        &mut Box<Block>,
-    )| {
+    ): (_, &mut Box<Block>)| {
         let lo = split.bounds[c];
         foreign_pairs(
             kernel,
@@ -218,7 +232,7 @@ pub fn pair_contacts<K: Kernel>(
 #[inline(always)]
 fn flush<K: Kernel>(
     kernel: &K,
-    ctx: &PartContext<'_>,
+    ctx: &PartContext,
     b: &mut Block,
     data: &mut [History],
     first: usize,
@@ -260,7 +274,7 @@ fn foreign_pairs<K: Kernel>(
     lo: usize,
     block: &mut Block,
 ) {
-    let params = inp.ctx.pairs;
+    let params = inp.coefficients;
     let beads = Beads::of(inp);
     block.len = 0;
     let run = |b: &mut Block, s: &mut Sums<'_>| {
@@ -274,7 +288,7 @@ fn foreign_pairs<K: Kernel>(
         }
         b.len = 0;
     };
-    let none = [0.0; crate::physics::contact::MAX_HISTORY];
+    let none = [0.0; MAX_HISTORY];
     let mut p = 0usize;
     for (m, &k) in (0u32..).zip(ks) {
         let [i, j] = inp.pairs[k as usize];
@@ -310,14 +324,14 @@ struct Beads<'a> {
 impl<'a> Beads<'a> {
     #[inline(always)]
     fn of(inp: &PairInputs<'a>) -> Self {
-        let nb = inp.radius.len();
+        let (r, nb) = (&inp.read, inp.read.radius.len());
         Beads {
-            pos: inp.pos.cut(nb),
+            pos: r.pos.cut(nb),
             vel: inp.vel.cut(nb),
             omega: inp.omega.cut(nb),
-            radius: &inp.radius[..nb],
-            mass: &inp.mass[..nb],
-            material: &inp.material[..nb],
+            radius: &r.radius[..nb],
+            mass: &r.mass[..nb],
+            material: &r.material[..nb],
         }
     }
 }
@@ -358,7 +372,7 @@ fn touching_pair(b: &Beads<'_>, materials: &MaterialTable, i: u32, j: u32) -> Op
 /// Listed pairs per pre-scan ([`awake_flags`]).
 const SCAN: usize = 256;
 
-crate::physics::integrate::widest! {
+widest! {
     /// [`awake_flags`] on `isa`.
     fn awake_flags_widest(
         touching: &[bool],
@@ -409,13 +423,13 @@ fn pair_chunk<K: Kernel>(
     block: &mut Block,
 ) -> Worst {
     let beads = Beads::of(inp);
-    let id = &inp.id[..beads.radius.len()];
-    let params = inp.ctx.pairs;
+    let id = &inp.read.id[..beads.radius.len()];
+    let params = inp.coefficients;
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
     let (touching, wake) = (&mut touching[..pairs.len()], &mut wake[..pairs.len()]);
     block.len = 0;
-    let isa = crate::speed::isa::Isa::detected();
+    let isa = Isa::detected();
     let mut visit = [0u64; SCAN / 64];
     for base in (0..pairs.len()).step_by(SCAN) {
         let end = (base + SCAN).min(pairs.len());
@@ -443,7 +457,7 @@ fn pair_chunk<K: Kernel>(
                     }
                 } else {
                     if touching[k] {
-                        data[k] = [0.0; crate::physics::contact::MAX_HISTORY];
+                        data[k] = [0.0; MAX_HISTORY];
                         touching[k] = false;
                     }
                     wake[k] = wake_of(&beads, i, j, travel);
@@ -478,7 +492,7 @@ mod tests {
         assert!(expect[3] && expect[4]);
         let asleep = expect.iter().filter(|&&e| !e).count();
         assert!(asleep > 50 && asleep < n - 50, "{asleep}");
-        for isa in crate::speed::isa::Isa::available() {
+        for isa in Isa::available() {
             let mut bits = [u64::MAX; SCAN / 64];
             awake_flags_widest(isa, &touching, &wake, travel, &mut bits);
             let got: Vec<bool> = (0..n).map(|q| bits[q / 64] >> (q % 64) & 1 == 1).collect();
@@ -486,29 +500,5 @@ mod tests {
             // nothing beyond the pairs given
             assert!((n..SCAN).all(|q| bits[q / 64] >> (q % 64) & 1 == 0));
         }
-    }
-
-    #[test]
-    fn worst_keeps_the_first_of_equal_overlaps() {
-        let mut w = Worst::default();
-        w.see(0.1, 1.0, 5);
-        w.see(0.2, 2.0, 6);
-        assert_eq!(w.id, 5);
-        assert_eq!(
-            w.then(Worst {
-                fraction: 0.1,
-                id: 9
-            })
-            .id,
-            5
-        );
-        assert_eq!(
-            w.then(Worst {
-                fraction: 0.2,
-                id: 9
-            })
-            .id,
-            9
-        );
     }
 }

@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use sim::particles::NewParticle;
-use sim::physics::contact::ModelSpec;
-use sim::physics::material::{Material, MaterialId, PairCoefficients};
+use sim::physics::contact::{ModelSpec, PartChoice};
+use sim::physics::material::{equivalent_youngs_modulus, Material, MaterialId, PairCoefficients};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{Simulation, SimulationBuilder, Vec3};
@@ -60,14 +60,18 @@ pub fn sphere(pos: Vec3, vel: Vec3, omega: Vec3, material: MaterialId) -> NewPar
 pub fn static_overlap(sim: &Simulation, g: f64) -> f64 {
     let w = sim.world();
     let p = &w.particles;
-    let e_star = w.materials.params()[w.materials.pair_index(0, 1) as usize].e_star;
+    let (glass, resin) = (w.materials.material(0), w.materials.material(1));
+    let e_star = match (glass, resin) {
+        (Some(a), Some(b)) => equivalent_youngs_modulus(a, b),
+        _ => panic!("materials 0 and 1 are glass and resin"),
+    };
     let f = p.mass[0] * g;
     (3.0 * f / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0)
 }
 
 pub fn frictionless() -> ModelSpec {
     ModelSpec {
-        normal: "hertz".into(),
+        normal: PartChoice::named("hertz"),
         tangential: None,
         rolling: None,
         cohesion: None,

@@ -4,70 +4,17 @@
 //! Two kinds of kernel exist. [`Generic`] runs whatever parts a [`ContactModel`] was
 //! composed of, exactly as the parts define them. A *fused* kernel does the arithmetic
 //! of one particular composition in one function, keeping everything in registers
-//! instead of passing a [`Contact`] from part to part; the registry names which
-//! composition each fused kernel stands for, and its tests check that it gives the same
-//! bits as the parts (so choosing it never changes a result, only the speed). This is
-//! LIGGGHTS's habit of compiling each chosen model combination into its own pair style.
+//! instead of passing a [`Contact`] from part to part. Each fused kernel says which
+//! composition it stands for and is chosen from its line in [`super::fused::FUSED`]
+//! alone; its tests check that it gives the same bits as the parts (so choosing it never
+//! changes a result, only the speed). This is LIGGGHTS's habit of compiling each chosen
+//! model combination into its own pair style.
 
-use super::{Contact, ContactModel, PartContext, MAX_HISTORY};
-use crate::physics::material::PairParams;
+use super::{
+    Coefficients, Contact, ContactModel, Geometry, History, PartContext, MAX_COEFFICIENTS,
+    MAX_HISTORY,
+};
 use crate::Vec3;
-
-/// A contact's per-step history, as each part lays it out.
-pub type History = [f64; MAX_HISTORY];
-
-/// Geometry and relative motion of one contact (conventions of [`Contact`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Geometry {
-    pub i: u32,
-    pub j: u32,
-    pub is_wall: bool,
-    pub pair: u32,
-    pub n: Vec3,
-    pub overlap: f64,
-    pub r_eff: f64,
-    pub m_eff: f64,
-    pub r_i: f64,
-    pub r_j: f64,
-    pub vn: f64,
-    pub vt: Vec3,
-}
-
-impl Geometry {
-    /// Splits the relative velocity `vrel` of i with respect to j at the contact point
-    /// into its normal and tangential parts.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        i: u32,
-        j: u32,
-        is_wall: bool,
-        pair: u32,
-        n: Vec3,
-        overlap: f64,
-        r_eff: f64,
-        m_eff: f64,
-        r_i: f64,
-        r_j: f64,
-        vrel: Vec3,
-    ) -> Self {
-        let vn = vrel.dot(&n);
-        Geometry {
-            i,
-            j,
-            is_wall,
-            pair,
-            n,
-            overlap,
-            r_eff,
-            m_eff,
-            r_i,
-            r_j,
-            vn,
-            vt: vrel - n * vn,
-        }
-    }
-}
 
 /// What one contact gives its particles.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -104,13 +51,9 @@ pub struct Block {
     pub r_j: [f64; BLOCK],
     pub vn: [f64; BLOCK],
     pub vt: [[f64; BLOCK]; 3],
-    /// The pair's coefficients, copied in so that a kernel's loop reads only arrays.
-    pub e_star: [f64; BLOCK],
-    pub g_star: [f64; BLOCK],
-    pub damp_n: [f64; BLOCK],
-    pub damp_t: [f64; BLOCK],
-    pub friction: [f64; BLOCK],
-    pub rolling_friction: [f64; BLOCK],
+    /// The pair's coefficients (every part's, at its offset), copied in so that a
+    /// kernel's loop reads only arrays.
+    pub coef: [[f64; BLOCK]; MAX_COEFFICIENTS],
     /// History slots, in and out.
     pub hist: [[f64; BLOCK]; MAX_HISTORY],
     /// Outputs: force on i, torques on i and j, spin resistance on i and j.
@@ -142,12 +85,7 @@ impl Block {
             r_j: z,
             vn: z,
             vt: [z; 3],
-            e_star: z,
-            g_star: z,
-            damp_n: z,
-            damp_t: z,
-            friction: z,
-            rolling_friction: z,
+            coef: [z; MAX_COEFFICIENTS],
             hist: [z; MAX_HISTORY],
             force: [z; 3],
             torque_i: [z; 3],
@@ -164,7 +102,7 @@ impl Block {
 
     /// Adds a contact; the caller runs the kernel when the block is full.
     #[inline(always)]
-    pub fn push(&mut self, slot: u32, g: &Geometry, p: &PairParams, history: &History) {
+    pub fn push(&mut self, slot: u32, g: &Geometry, k: &Coefficients, history: &History) {
         let q = self.len;
         self.slot[q] = slot;
         self.i[q] = g.i;
@@ -183,12 +121,9 @@ impl Block {
         self.vt[0][q] = g.vt.x;
         self.vt[1][q] = g.vt.y;
         self.vt[2][q] = g.vt.z;
-        self.e_star[q] = p.e_star;
-        self.g_star[q] = p.g_star;
-        self.damp_n[q] = p.damp_n;
-        self.damp_t[q] = p.damp_t;
-        self.friction[q] = p.friction;
-        self.rolling_friction[q] = p.rolling_friction;
+        for (slot, &c) in self.coef.iter_mut().zip(k) {
+            slot[q] = c;
+        }
         for (slot, &h) in self.hist.iter_mut().zip(history).take(self.stride) {
             slot[q] = h;
         }
@@ -221,7 +156,7 @@ impl Block {
         let mut history = [0.0; MAX_HISTORY];
         self.history_into(q, &mut history);
         let v = |a: &[[f64; BLOCK]; 3]| Vec3::new(a[0][q], a[1][q], a[2][q]);
-        Contact {
+        let g = Geometry {
             i: self.i[q],
             j: self.j[q],
             is_wall: self.is_wall[q],
@@ -234,14 +169,13 @@ impl Block {
             r_j: self.r_j[q],
             vn: self.vn[q],
             vt: v(&self.vt),
-            history,
-            ..Default::default()
-        }
+        };
+        Contact::new(g, &self.coef.map(|c| c[q]), &history)
     }
 
     /// Stores a contact's results (as the parts left them) at q.
     pub fn set_result(&mut self, q: usize, c: &Contact) {
-        let f = c.ft - c.n * c.fn_total;
+        let f = c.force();
         for (a, x) in [
             (&mut self.force, f),
             (&mut self.torque_i, c.torque_i),
@@ -261,14 +195,7 @@ impl Block {
 
 /// Contact physics over a block; updates the history slots in place.
 pub trait Kernel: Sync {
-    fn run(&self, ctx: &PartContext<'_>, b: &mut Block);
-}
-
-/// The fused kernels that exist; the registry says which composition each replaces.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Fused {
-    /// Hertz + no-slip Mindlin + type A rolling friction (the seed paper's model).
-    HertzMindlinTypeA,
+    fn run(&self, ctx: &PartContext, b: &mut Block);
 }
 
 /// Any composition of parts, run part by part over the block as the parts define it.
@@ -276,7 +203,7 @@ pub enum Fused {
 pub struct Generic<'a>(pub &'a ContactModel);
 
 impl Kernel for Generic<'_> {
-    fn run(&self, ctx: &PartContext<'_>, b: &mut Block) {
+    fn run(&self, ctx: &PartContext, b: &mut Block) {
         let mut cs = [Contact::default(); BLOCK];
         for (q, c) in cs.iter_mut().enumerate().take(b.len) {
             *c = b.contact(q);

@@ -1,44 +1,76 @@
-//! Contact physics composed of parts: normal, tangential, rolling, cohesion, and whatever
-//! later issues add.
+//! Contact physics composed of parts: normal, cohesion, tangential and rolling, one file
+//! each, chosen by name in config.
 //!
-//! The engine finds the touching pairs and wall contacts, fills one [`Contact`] per
-//! contact with geometry and relative motion, copies in its history, and hands batches of
-//! them to each part in turn. A part reads what earlier parts wrote (the normal force,
-//! say) and adds its own force, torque or spin resistance. Dispatch is once per part per
-//! batch, never per contact, and a new part needs no edit to the engine: write one file
-//! with a type that implements [`ContactPart`], and add one line to [`registry`].
+//! The engine finds the touching pairs and wall contacts and fills one [`Contact`] per
+//! contact: its geometry and relative motion, the shared Hertz geometry sqrt(R* delta)
+//! (computed once, by the engine, not by a part), the pair's coefficients and the
+//! contact's history. It hands batches of them to each part in turn. A part reads what
+//! earlier parts wrote (the normal force, say) and adds its own force, torque or spin
+//! resistance. Dispatch is once per part per batch, never per contact.
+//!
+//! A part stands alone: it declares (in its [`PartInfo`]) its parameters, the quantities
+//! of the record it needs from earlier parts and those it provides, and derives its own
+//! per-pair coefficients from the materials and the pair's values
+//! ([`ContactPart::pair_coefficients`]). A model whose parts cannot work together (a
+//! tangential part that needs a Hertzian normal part, behind another normal part) is
+//! refused when it is built, naming the parts ([`ContactModel::build`]).
+//!
+//! To add a part: write one file with a type that implements [`ContactPart`] and
+//! [`Registered`], and add one line to [`registry::PARTS`]. Its parameters then come from
+//! config (model-wide ones from its category's table, per-pair ones as
+//! `<name>_pp`/`<name>_pw`) with no other edit.
 
+pub mod damping;
 pub mod fused;
 pub mod hertz;
+pub mod hooke;
 pub mod kernel;
 pub mod mindlin_no_slip;
+mod model;
+mod params;
 pub mod registry;
 pub mod rolling_type_a;
 pub mod sjkr;
 
+pub use model::{ContactModel, ModelSpec, PartChoice};
+pub use params::{Bound, Param, PartParams, Scope, Values};
+
 use crate::error::SimError;
-use crate::physics::material::PairParams;
+use crate::physics::material::Material;
 use crate::Vec3;
 
 /// Per-contact history capacity in f64 slots, summed over all parts of a model: the
 /// most that the registered parts need together (the tangential part's 4). Every
 /// listed pair keeps this many slots whether it touches or not, so it is kept at what
-/// is needed: at 8 the paper case's late fill was 7 % slower (docs/PERFORMANCE.md,
-/// round n). A part that needs more raises it (a model that does not fit is refused
-/// with a message that says so).
+/// is needed (see docs/PERFORMANCE.md, "History slots"). A part that needs more raises
+/// it (a model that does not fit is refused with a message that says so).
 pub const MAX_HISTORY: usize = 4;
 
-/// One contact between particle `i` and a particle `j` or a wall, as the parts see it.
+/// Per-pair coefficient capacity in f64 slots, summed over all parts of a model: what
+/// the paper's model needs (Hertz 2, Mindlin 3, type A 1). Each contact copies them into
+/// the kernel's block, so it is kept at what is needed; a part that needs more raises it
+/// (a model that does not fit is refused with a message that says so).
+pub const MAX_COEFFICIENTS: usize = 6;
+
+/// A contact's history, each part's slots at its own offset ([`Slots::history`]).
+pub type History = [f64; MAX_HISTORY];
+
+/// A material pair's coefficients, each part's at its own offset
+/// ([`Slots::coefficients`]).
+pub type Coefficients = [f64; MAX_COEFFICIENTS];
+
+/// Geometry and relative motion of one contact between particle `i` and a particle `j`
+/// or a wall.
 ///
 /// Conventions: `n` is the unit normal from i's centre towards the other body; forces
 /// are those acting on i (the engine applies the opposite to j).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Contact {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Geometry {
     pub i: u32,
     /// Other particle, or the wall's index for wall contacts.
     pub j: u32,
     pub is_wall: bool,
-    /// Index into the pair parameter table.
+    /// Index of the material pair (into the model's coefficient table).
     pub pair: u32,
     pub n: Vec3,
     /// Normal overlap delta_n > 0 (m).
@@ -53,15 +85,63 @@ pub struct Contact {
     pub vn: f64,
     /// Tangential relative velocity of i with respect to j at the contact point (m/s).
     pub vt: Vec3,
-    /// Normal force magnitude on the pair, positive when repulsive (N). Written by the
-    /// normal part, adjusted by cohesion.
-    pub fn_total: f64,
-    /// The elastic part of the normal force (N).
-    pub fn_elastic: f64,
-    /// sqrt(R* delta_n), shared by the Hertz-Mindlin stiffnesses (m).
+}
+
+impl Geometry {
+    /// Splits the relative velocity `vrel` of i with respect to j at the contact point
+    /// into its normal and tangential parts.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        i: u32,
+        j: u32,
+        is_wall: bool,
+        pair: u32,
+        n: Vec3,
+        overlap: f64,
+        r_eff: f64,
+        m_eff: f64,
+        r_i: f64,
+        r_j: f64,
+        vrel: Vec3,
+    ) -> Self {
+        let vn = vrel.dot(&n);
+        Geometry {
+            i,
+            j,
+            is_wall,
+            pair,
+            n,
+            overlap,
+            r_eff,
+            m_eff,
+            r_i,
+            r_j,
+            vn,
+            vt: vrel - n * vn,
+        }
+    }
+}
+
+/// One contact as the parts see it: what the engine filled in, then what the parts
+/// write, each output starting at zero.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Contact {
+    pub geometry: Geometry,
+    /// sqrt(R* delta_n) (m): the Hertz contact radius, computed by the engine.
     pub sqrt_rd: f64,
-    /// sqrt(sqrt(R* delta_n) m*), shared by the Hertz-Mindlin damping terms.
+    /// sqrt(sqrt(R* delta_n) m*), the root the Hertz-Mindlin damping terms share,
+    /// computed by the engine.
     pub root_rdm: f64,
+    /// The pair's coefficients of every part, each at its own offset.
+    pub coefficients: Coefficients,
+    /// History of every part, each at its own offset.
+    pub history: History,
+    /// Normal force magnitude on the pair, positive when repulsive (N)
+    /// ([`Quantity::NormalForce`]).
+    pub fn_total: f64,
+    /// The elastic part of the normal force (N) ([`Quantity::ElasticNormalForce`]).
+    pub fn_elastic: f64,
     /// Tangential force on i (N).
     pub ft: Vec3,
     /// Torques on i and on j (N m).
@@ -70,15 +150,41 @@ pub struct Contact {
     /// Spin resistance (N m) on i and on j, applied against each particle's own spin.
     pub spin_resist_i: f64,
     pub spin_resist_j: f64,
-    /// History of all parts, each at its own offset.
-    pub history: [f64; MAX_HISTORY],
+}
+
+impl Contact {
+    /// A contact before any part has acted: the shared geometry computed from `g`, the
+    /// outputs zero.
+    #[inline(always)]
+    pub fn new(g: Geometry, coefficients: &Coefficients, history: &History) -> Self {
+        let sqrt_rd = (g.r_eff * g.overlap).sqrt();
+        Contact {
+            geometry: g,
+            sqrt_rd,
+            root_rdm: (sqrt_rd * g.m_eff).sqrt(),
+            coefficients: *coefficients,
+            history: *history,
+            ..Default::default()
+        }
+    }
+
+    /// The total force on i: the tangential force less the normal force along n.
+    pub fn force(&self) -> Vec3 {
+        self.ft - self.geometry.n * self.fn_total
+    }
+}
+
+/// Where a part's slots lie in the record: its history and its coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Slots {
+    pub history: usize,
+    pub coefficients: usize,
 }
 
 /// What every part may read besides the contacts.
 #[derive(Debug, Clone, Copy)]
-pub struct PartContext<'a> {
+pub struct PartContext {
     pub dt: f64,
-    pub pairs: &'a [PairParams],
 }
 
 /// The category of a part; a model has at most one part of each, applied in this order.
@@ -91,6 +197,15 @@ pub enum Category {
 }
 
 impl Category {
+    /// Every category, in the order their parts act.
+    pub const ALL: [Category; 4] = [
+        Category::Normal,
+        Category::Cohesion,
+        Category::Tangential,
+        Category::Rolling,
+    ];
+
+    /// The name it has in config (`[contact] normal = ...`).
     pub fn name(self) -> &'static str {
         match self {
             Category::Normal => "normal",
@@ -101,168 +216,87 @@ impl Category {
     }
 }
 
+/// A quantity of the contact record that a part writes and later parts read; parts
+/// declare which they need and provide, and a model is built only if every need is met
+/// by an earlier part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// [`Contact::fn_total`]: the normal force.
+    NormalForce,
+    /// [`Contact::fn_elastic`]: the elastic part of the normal force.
+    ElasticNormalForce,
+    /// The normal force is Hertz's, so the contact radius is sqrt(R* delta)
+    /// ([`Contact::sqrt_rd`]): what Mindlin's tangential stiffness 8 G* a assumes.
+    HertzianContact,
+}
+
+impl Quantity {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Quantity::NormalForce => "the normal force",
+            Quantity::ElasticNormalForce => "the elastic normal force",
+            Quantity::HertzianContact => {
+                "a Hertzian normal contact (contact radius sqrt(R* delta))"
+            }
+        }
+    }
+}
+
+/// What a part is, as the registry and the model read it.
+#[derive(Debug, Clone, Copy)]
+pub struct PartInfo {
+    /// The name it is chosen by in config.
+    pub name: &'static str,
+    pub category: Category,
+    /// Its parameters: model-wide ones and per-pair ones ([`Param::scope`]).
+    pub parameters: &'static [Param],
+    /// Quantities earlier parts must have written.
+    pub needs: &'static [Quantity],
+    /// Quantities it writes for later parts.
+    pub provides: &'static [Quantity],
+    /// f64 of per-contact history it keeps.
+    pub history: usize,
+    /// f64 of per-pair coefficients it derives.
+    pub coefficients: usize,
+}
+
+/// One material pair as a part derives its coefficients from it: the two materials and
+/// the pair's values of the part's per-pair parameters (checked against the part's
+/// declaration, defaults filled in).
+#[derive(Debug, Clone, Copy)]
+pub struct PairInput<'a> {
+    pub a: &'a Material,
+    pub b: &'a Material,
+    pub values: &'a Values,
+}
+
 /// One piece of contact physics.
 pub trait ContactPart: Send + Sync + std::fmt::Debug {
-    /// The name it is chosen by in config.
-    fn name(&self) -> &'static str;
-    fn category(&self) -> Category;
-    /// How many f64 of per-contact history it keeps.
-    fn history_len(&self) -> usize {
-        0
-    }
-    /// Acts on a batch of contacts; `history` is this part's offset into
-    /// [`Contact::history`].
-    fn apply(&self, ctx: &PartContext<'_>, contacts: &mut [Contact], history: usize);
+    fn info(&self) -> &'static PartInfo;
 
-    /// Rewrites this part's history (its own `history_len()` entries) for the same
+    /// Writes this part's coefficients of one material pair (its `info().coefficients`
+    /// slots) into `out`, from the materials and the pair's values.
+    fn pair_coefficients(&self, _pair: &PairInput<'_>, _out: &mut [f64]) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    /// Acts on a batch of contacts; `at` gives this part's offsets into
+    /// [`Contact::history`] and [`Contact::coefficients`].
+    fn apply(&self, ctx: &PartContext, contacts: &mut [Contact], at: Slots);
+
+    /// Rewrites this part's history (its own `info().history` entries) for the same
     /// contact seen from the other particle: i and j swapped, so `n`, the relative motion
     /// and every force on i change sign. Returns whether it could. The engine renumbers
     /// particles for locality only when every part of the model can; the default is
     /// right for parts without history.
     fn mirror_history(&self, _history: &mut [f64]) -> bool {
-        self.history_len() == 0
+        self.info().history == 0
     }
 }
 
-/// Free parameters of a part, by name, from config. Parts take what they know and the
-/// builder refuses what is left over.
-pub type PartParams = std::collections::BTreeMap<String, f64>;
-
-/// The chosen parts of a model and their history layout.
-#[derive(Debug)]
-pub struct ContactModel {
-    parts: Vec<(Box<dyn ContactPart>, usize)>,
-    history_len: usize,
-    fused: Option<kernel::Fused>,
+/// A part the registry can make: its description and its constructor from its
+/// model-wide parameters (checked against [`PartInfo::parameters`] first).
+pub trait Registered: ContactPart + Sized + 'static {
+    const INFO: PartInfo;
+    fn new(params: &Values) -> Result<Self, SimError>;
 }
-
-/// Names of the parts of a model, as config gives them. `None` leaves a category out.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelSpec {
-    pub normal: String,
-    pub tangential: Option<String>,
-    pub rolling: Option<String>,
-    pub cohesion: Option<(String, PartParams)>,
-}
-
-impl Default for ModelSpec {
-    /// The seed paper's model: Hertz, no-slip Mindlin with the unloading correction, and
-    /// EDEM's type A rolling friction.
-    fn default() -> Self {
-        ModelSpec {
-            normal: "hertz".into(),
-            tangential: Some("mindlin_no_slip".into()),
-            rolling: Some("type_a".into()),
-            cohesion: None,
-        }
-    }
-}
-
-impl ContactModel {
-    /// Builds a model from part names, through the registry.
-    pub fn from_spec(spec: &ModelSpec) -> Result<Self, SimError> {
-        let empty = PartParams::new();
-        let mut parts = vec![registry::build(Category::Normal, &spec.normal, &empty)?];
-        if let Some(n) = &spec.tangential {
-            parts.push(registry::build(Category::Tangential, n, &empty)?);
-        }
-        if let Some(n) = &spec.rolling {
-            parts.push(registry::build(Category::Rolling, n, &empty)?);
-        }
-        if let Some((n, p)) = &spec.cohesion {
-            parts.push(registry::build(Category::Cohesion, n, p)?);
-        }
-        Self::from_parts(parts)
-    }
-
-    /// Builds a model from parts; orders them by category and lays out their history.
-    pub fn from_parts(mut parts: Vec<Box<dyn ContactPart>>) -> Result<Self, SimError> {
-        parts.sort_by_key(|p| p.category());
-        for w in parts.windows(2) {
-            if w[0].category() == w[1].category() {
-                return Err(SimError::invalid(
-                    format!("contact.{}", w[0].category().name()),
-                    format!(
-                        "two parts of one category ('{}' and '{}')",
-                        w[0].name(),
-                        w[1].name()
-                    ),
-                ));
-            }
-        }
-        if parts.first().map(|p| p.category()) != Some(Category::Normal) {
-            return Err(SimError::invalid(
-                "contact.normal",
-                "a normal part is required",
-            ));
-        }
-        let mut offset = 0;
-        let mut laid = Vec::with_capacity(parts.len());
-        for p in parts {
-            let len = p.history_len();
-            laid.push((p, offset));
-            offset += len;
-        }
-        if offset > MAX_HISTORY {
-            return Err(SimError::invalid(
-                "contact",
-                format!(
-                    "the parts need {offset} history slots, more than the engine's \
-                     {MAX_HISTORY} (raise sim::contact::MAX_HISTORY for such a model)"
-                ),
-            ));
-        }
-        let names: Vec<&str> = laid.iter().map(|(p, _)| p.name()).collect();
-        let fused = registry::fused_for(&names);
-        Ok(ContactModel {
-            parts: laid,
-            history_len: offset,
-            fused,
-        })
-    }
-
-    /// The fused kernel the engine runs this model with, if the registry has one.
-    pub fn fused(&self) -> Option<kernel::Fused> {
-        self.fused
-    }
-
-    /// The same model run part by part (to check or profile the fused kernel).
-    pub fn unfused(mut self) -> Self {
-        self.fused = None;
-        self
-    }
-
-    /// Total per-contact history (f64 slots).
-    pub fn history_len(&self) -> usize {
-        self.history_len
-    }
-
-    /// Names of the parts in the order they act.
-    pub fn part_names(&self) -> Vec<&'static str> {
-        self.parts.iter().map(|(p, _)| p.name()).collect()
-    }
-
-    /// Rewrites a pair's history for i and j swapped (see
-    /// [`ContactPart::mirror_history`]); false if some part cannot.
-    pub fn mirror_history(&self, h: &mut [f64; MAX_HISTORY]) -> bool {
-        self.parts.iter().all(|(part, offset)| {
-            let end = offset + part.history_len();
-            part.mirror_history(&mut h[*offset..end])
-        })
-    }
-
-    /// Whether every part can mirror its history, so particles may be renumbered.
-    pub fn can_mirror(&self) -> bool {
-        self.mirror_history(&mut [0.0; MAX_HISTORY])
-    }
-
-    /// Runs every part over a batch.
-    pub fn apply(&self, ctx: &PartContext<'_>, contacts: &mut [Contact]) {
-        for (part, offset) in &self.parts {
-            part.apply(ctx, contacts, *offset);
-        }
-    }
-}
-
-/// -2 sqrt(5/6): the factor of the damping terms of eqs. (3) and (4a).
-pub const DAMPING_FACTOR: f64 = -1.825_741_858_350_553_8;

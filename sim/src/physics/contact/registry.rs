@@ -1,113 +1,109 @@
-//! The one place where contact parts are registered: a category, a name, and a
-//! constructor from parameters. To add a part, write its file and add one line here.
+//! The one place where contact parts are registered: one line per part. To add a part,
+//! write its file (a type implementing [`ContactPart`] and [`Registered`]) and add its
+//! line to [`PARTS`]; its name, category and parameters come from its own
+//! [`PartInfo`].
 
-use super::kernel::Fused;
-use super::{Category, ContactPart, PartParams};
+use super::params::{refuse_unknown, resolve};
+use super::{Category, ContactPart, PartInfo, PartParams, Registered, Scope};
 use crate::error::SimError;
 
-type Constructor = fn(&PartParams) -> Result<Box<dyn ContactPart>, SimError>;
-
-/// Every known part.
-pub const PARTS: &[(Category, &str, Constructor)] = &[
-    (Category::Normal, "hertz", |p| plain(p, super::hertz::Hertz)),
-    (Category::Tangential, "mindlin_no_slip", |p| {
-        plain(p, super::mindlin_no_slip::MindlinNoSlip)
-    }),
-    (Category::Rolling, "type_a", |p| {
-        plain(p, super::rolling_type_a::RollingTypeA)
-    }),
-    (Category::Cohesion, "sjkr", |p| {
-        Ok(Box::new(super::sjkr::Sjkr::from_params(p)?))
-    }),
-];
-
-/// Fused kernels: a model made of exactly these parts (by category order) runs through
-/// the fused kernel instead of part by part. Same bits, fewer passes; see
-/// [`super::kernel`].
-pub const FUSED: &[(&[&str], Fused)] = &[(
-    &["hertz", "mindlin_no_slip", "type_a"],
-    Fused::HertzMindlinTypeA,
-)];
-
-/// The fused kernel for a model of these parts (in category order), if there is one.
-pub fn fused_for(parts: &[&str]) -> Option<Fused> {
-    FUSED.iter().find(|(p, _)| *p == parts).map(|(_, f)| *f)
+/// A registered part: what it is, and how to make it from checked parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct Entry {
+    pub info: PartInfo,
+    make: fn(&super::Values) -> Result<Box<dyn ContactPart>, SimError>,
 }
 
-/// A part that takes no parameters refuses any it is given.
-fn plain<P: ContactPart + 'static>(
-    params: &PartParams,
-    part: P,
-) -> Result<Box<dyn ContactPart>, SimError> {
-    if let Some(k) = params.keys().next() {
-        return Err(SimError::invalid(
-            format!("contact.{}.{k}", part.category().name()),
-            format!("part '{}' takes no parameters", part.name()),
-        ));
+/// The entry of part `P`.
+pub const fn entry<P: Registered>() -> Entry {
+    Entry {
+        info: P::INFO,
+        make: make::<P>,
     }
-    Ok(Box::new(part))
 }
+
+fn make<P: Registered>(params: &super::Values) -> Result<Box<dyn ContactPart>, SimError> {
+    Ok(Box::new(P::new(params)?))
+}
+
+/// Every known part, one line each.
+pub const PARTS: &[Entry] = &[
+    entry::<super::hertz::Hertz>(),
+    entry::<super::hooke::Hooke>(),
+    entry::<super::mindlin_no_slip::MindlinNoSlip>(),
+    entry::<super::rolling_type_a::RollingTypeA>(),
+    entry::<super::sjkr::Sjkr>(),
+];
 
 /// Names of the parts of a category.
 pub fn names(category: Category) -> Vec<&'static str> {
     PARTS
         .iter()
-        .filter(|(c, _, _)| *c == category)
-        .map(|(_, n, _)| *n)
+        .filter(|e| e.info.category == category)
+        .map(|e| e.info.name)
         .collect()
 }
 
-/// Builds the part registered under `name` in `category`.
+/// The entry registered under `name` in `category`.
+pub fn find(category: Category, name: &str) -> Result<&'static Entry, SimError> {
+    PARTS
+        .iter()
+        .find(|e| e.info.category == category && e.info.name == name)
+        .ok_or_else(|| SimError::UnknownPart {
+            category: category.name(),
+            name: name.to_string(),
+            known: names(category).join(", "),
+        })
+}
+
+/// Builds the part registered under `name` in `category` from its model-wide
+/// parameters, which are checked against its declaration first (errors name the field
+/// `contact.<category>.<parameter>`).
 pub fn build(
     category: Category,
     name: &str,
     params: &PartParams,
 ) -> Result<Box<dyn ContactPart>, SimError> {
-    PARTS
+    let e = find(category, name)?;
+    let who = format!("{} '{}'", category.name(), name);
+    let field = |k: &str| format!("contact.{}.{k}", category.name());
+    refuse_unknown(&who, e.info.parameters, params, field)?;
+    let values = resolve(
+        &who,
+        e.info.parameters,
+        Scope::Model,
+        |k| params.get(k).copied(),
+        field,
+    )?;
+    (e.make)(&values)
+}
+
+/// Whether some registered part takes a per-pair value of this name.
+pub fn is_pair_value(name: &str) -> bool {
+    PARTS.iter().any(|e| {
+        e.info
+            .parameters
+            .iter()
+            .any(|p| p.scope == Scope::Pair && p.name == name)
+    })
+}
+
+/// Every per-pair value some registered part takes, each once.
+pub fn pair_value_names() -> Vec<&'static str> {
+    let mut names: Vec<&str> = PARTS
         .iter()
-        .find(|(c, n, _)| *c == category && *n == name)
-        .map(|(_, _, make)| make(params))
-        .unwrap_or_else(|| {
-            Err(SimError::UnknownPart {
-                category: category.name(),
-                name: name.to_string(),
-                known: names(category).join(", "),
-            })
-        })
+        .flat_map(|e| e.info.parameters.iter())
+        .filter(|p| p.scope == Scope::Pair)
+        .map(|p| p.name)
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    names
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::contact::{ContactModel, ModelSpec};
-
-    #[test]
-    fn default_model_is_the_papers() {
-        let m = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
-        assert_eq!(m.part_names(), vec!["hertz", "mindlin_no_slip", "type_a"]);
-        assert_eq!(m.history_len(), 4);
-    }
-
-    #[test]
-    fn the_papers_model_is_fused_and_others_are_not() {
-        let m = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
-        assert_eq!(m.fused(), Some(Fused::HertzMindlinTypeA));
-        assert_eq!(m.unfused().fused(), None);
-        let mut spec = ModelSpec {
-            rolling: None,
-            ..Default::default()
-        };
-        let m = ContactModel::from_spec(&spec).expect("builds");
-        assert_eq!(m.fused(), None);
-        spec.rolling = Some("type_a".into());
-        let mut p = PartParams::new();
-        p.insert("energy_density_j_per_m3".into(), 1.0);
-        spec.cohesion = Some(("sjkr".into(), p));
-        assert_eq!(
-            ContactModel::from_spec(&spec).expect("builds").fused(),
-            None
-        );
-    }
 
     #[test]
     fn unknown_name_lists_the_known_ones() {
@@ -117,16 +113,66 @@ mod tests {
     }
 
     #[test]
-    fn every_registered_name_is_unique_and_builds_its_category() {
-        for (cat, name, _) in PARTS {
-            assert_eq!(PARTS.iter().filter(|(_, n, _)| n == name).count(), 1);
+    fn every_registered_part_is_unique_builds_and_says_what_it_is() {
+        for e in PARTS {
+            let i = &e.info;
+            assert_eq!(
+                PARTS
+                    .iter()
+                    .filter(|o| o.info.category == i.category && o.info.name == i.name)
+                    .count(),
+                1,
+                "{}",
+                i.name
+            );
             let mut p = PartParams::new();
-            if *name == "sjkr" {
-                p.insert("energy_density_j_per_m3".into(), 1.0);
+            for q in i.parameters.iter().filter(|q| q.scope == Scope::Model) {
+                assert!(q.bound.admits(q.example), "{}.{}", i.name, q.name);
+                p.insert(q.name.into(), q.example);
             }
-            let part = build(*cat, name, &p).expect("builds");
-            assert_eq!(part.category(), *cat);
-            assert_eq!(part.name(), *name);
+            let part = build(i.category, i.name, &p).expect("builds");
+            assert_eq!(part.info().name, i.name);
+            assert_eq!(part.info().category, i.category);
+            // parameters named once, with units where they have one
+            for q in i.parameters {
+                assert_eq!(i.parameters.iter().filter(|o| o.name == q.name).count(), 1);
+                assert!(q.bound.admits(q.example), "{}.{}", i.name, q.name);
+            }
         }
+    }
+
+    #[test]
+    fn a_registered_part_takes_one_line() {
+        // what docs/ARCHITECTURE.md promises: one line per part in this file
+        let text = include_str!("registry.rs");
+        let start = text.find("pub const PARTS").expect("table");
+        let table = &text[start..start + text[start..].find("];").expect("end")];
+        let lines = table.lines().filter(|l| l.contains("entry::<")).count();
+        assert_eq!(lines, PARTS.len());
+        assert!(table
+            .lines()
+            .filter(|l| l.contains("entry::<"))
+            .all(|l| l.trim_end().ends_with("(),")));
+    }
+
+    #[test]
+    fn model_wide_parameters_are_checked_by_field() {
+        let err = build(Category::Cohesion, "sjkr", &PartParams::new()).expect_err("missing");
+        assert!(
+            err.to_string()
+                .contains("contact.cohesion.energy_density_j_per_m3"),
+            "{err}"
+        );
+        let mut p = PartParams::new();
+        p.insert("energy_density".into(), 1.0);
+        let err = build(Category::Cohesion, "sjkr", &p).expect_err("unknown key");
+        assert!(
+            err.to_string().contains("contact.cohesion.energy_density"),
+            "{err}"
+        );
+        let mut p = PartParams::new();
+        p.insert("characteristic_velocity_m_s".into(), 1.0);
+        let err = build(Category::Normal, "hertz", &p).expect_err("hertz takes none");
+        assert!(err.to_string().contains("it takes none"), "{err}");
     }
 }

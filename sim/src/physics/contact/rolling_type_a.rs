@@ -9,26 +9,57 @@
 //! reverse the spin, and a particle whose driving torque is below the resistance stays
 //! put (the static case of a sphere on an incline below tan(theta) = mu_r).
 
-use super::{Category, Contact, ContactPart, PartContext};
+use super::{
+    Bound, Category, Contact, ContactPart, PairInput, Param, PartContext, PartInfo, Quantity,
+    Registered, Scope, Slots, Values,
+};
+use crate::error::SimError;
 
 #[derive(Debug, Default)]
 pub struct RollingTypeA;
 
+/// Its coefficient slot: mu_r.
+pub(crate) const ROLLING_FRICTION: usize = 0;
+
+impl Registered for RollingTypeA {
+    const INFO: PartInfo = PartInfo {
+        name: "type_a",
+        category: Category::Rolling,
+        parameters: &[Param {
+            name: "rolling_friction",
+            scope: Scope::Pair,
+            bound: Bound::NonNegative,
+            default: None,
+            example: 0.03,
+            doc: "rolling friction coefficient mu_r of the pair",
+        }],
+        needs: &[Quantity::NormalForce],
+        provides: &[],
+        history: 0,
+        coefficients: 1,
+    };
+
+    fn new(_params: &Values) -> Result<Self, SimError> {
+        Ok(RollingTypeA)
+    }
+}
+
 impl ContactPart for RollingTypeA {
-    fn name(&self) -> &'static str {
-        "type_a"
+    fn info(&self) -> &'static PartInfo {
+        &Self::INFO
     }
 
-    fn category(&self) -> Category {
-        Category::Rolling
+    fn pair_coefficients(&self, pair: &PairInput<'_>, out: &mut [f64]) -> Result<(), SimError> {
+        out[ROLLING_FRICTION] = pair.values.get("rolling_friction")?;
+        Ok(())
     }
 
-    fn apply(&self, ctx: &PartContext<'_>, contacts: &mut [Contact], _history: usize) {
+    fn apply(&self, _ctx: &PartContext, contacts: &mut [Contact], at: Slots) {
         for c in contacts {
-            let mu = ctx.pairs[c.pair as usize].rolling_friction;
+            let mu = c.coefficients[at.coefficients + ROLLING_FRICTION];
             let m = mu * c.fn_total.abs();
-            c.spin_resist_i += m * c.r_i;
-            c.spin_resist_j += m * c.r_j;
+            c.spin_resist_i += m * c.geometry.r_i;
+            c.spin_resist_j += m * c.geometry.r_j;
         }
     }
 }

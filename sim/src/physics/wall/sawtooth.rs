@@ -11,7 +11,6 @@
 
 use super::WallHit;
 use crate::error::SimError;
-use crate::speed::floor_lanes::Window;
 use crate::Vec3;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -26,8 +25,6 @@ pub struct Sawtooth {
     vertices: Vec<(f64, f64)>,
     /// Per segment: unit direction (dx, dz), outward normal (nx, nz), length.
     segs: Vec<Segment>,
-    /// The segments again, four at a time from each tooth on ([`crate::speed::floor_lanes`]).
-    windows: Vec<Window>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,9 +140,7 @@ impl Sawtooth {
                 segs[s].next_dz = n.dz;
             }
         }
-        let tests: Vec<SegmentTest> = (0..segs.len()).map(|s| test_of(s, &segs[s])).collect();
         Ok(Sawtooth {
-            windows: crate::speed::floor_lanes::windows(&tests),
             segs,
             height: h,
             rise,
@@ -195,9 +190,9 @@ impl Sawtooth {
         test_of(s, &self.segs[s])
     }
 
-    /// The segments four at a time, one window per tooth ([`crate::speed::floor_lanes`]).
-    pub(crate) fn windows(&self) -> &[Window] {
-        &self.windows
+    /// How many segments the floor has.
+    pub(crate) fn segment_count(&self) -> usize {
+        self.segs.len()
     }
 
     /// What the query's first tests read: (height, length, 1 / period, widening).

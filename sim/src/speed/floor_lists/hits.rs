@@ -3,6 +3,7 @@
 
 use super::SawList;
 use crate::physics::wall::WallHit;
+use crate::speed::isa::widest;
 use crate::speed::soa::Vec3sRef;
 use crate::Vec3;
 
@@ -167,7 +168,7 @@ struct Query<'a> {
     bounds: (f64, f64, f64, f64),
 }
 
-crate::physics::integrate::widest! {
+widest! {
     /// [`test_all`] on `isa`.
     fn test_widest(
         s: Segs<'_>,

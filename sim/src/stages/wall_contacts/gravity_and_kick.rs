@@ -1,10 +1,13 @@
-//! Closing a step, bead by bead, once its forces are complete: gravity, the sinks'
-//! test, the second half kick and the state check, as loops over a chunk's beads that
-//! vectorise (the end of [`crate::stages::wall_contacts`]).
+//! The end of the wall contacts stage, once a range's forces are complete: gravity, the
+//! sinks' test, the second half kick and the quick state check, as loops over the
+//! range's particles that vectorise. In the same pass as the wall contacts (so each
+//! particle's arrays are read once a step while in cache: docs/PERFORMANCE.md, "One
+//! pass per particle").
 
-use crate::physics::integrate::{self, widest};
+use crate::particles::{ReadView, WriteView};
+use crate::physics::integrate;
+use crate::speed::isa::widest;
 use crate::speed::soa::Vec3sMut;
-use crate::stages::wall_contacts::{Fixed, Moving};
 use crate::world::Sink;
 use crate::Vec3;
 
@@ -33,9 +36,9 @@ widest! {
     /// [`close`] on `isa`.
     pub(crate) fn close_widest(
         inp: Closing<'_>,
-        b: &Fixed<'_>,
+        b: &ReadView<'_>,
         first: usize,
-        m: &mut Moving<'_>,
+        m: &mut WriteView<'_>,
     ) -> (bool, bool) = close
 }
 
@@ -45,7 +48,7 @@ widest! {
 /// vectorise; each bead gets the same operations as one at a time. Returns whether a
 /// bead is past a sink and whether one failed the check.
 #[inline(always)]
-fn close(inp: Closing<'_>, b: &Fixed<'_>, first: usize, m: &mut Moving<'_>) -> (bool, bool) {
+fn close(inp: Closing<'_>, b: &ReadView<'_>, first: usize, m: &mut WriteView<'_>) -> (bool, bool) {
     let mut found = (false, false);
     let n = m.spin.len();
     let (mass, radius) = (&b.mass[first..first + n], &b.radius[first..first + n]);
@@ -181,7 +184,7 @@ mod tests {
         assert!(past && bad, "the case must exercise both flags");
         let sinks = [sink];
         for isa in Isa::available() {
-            let fixed = Fixed {
+            let fixed = ReadView {
                 id: &id,
                 pos: pos.view(),
                 radius: &radius,
@@ -193,7 +196,7 @@ mod tests {
             let (mut v, mut w, mut f, mut t) =
                 (vel.clone(), omega.clone(), force.clone(), torque.clone());
             let mut sp = spin.clone();
-            let mut mv = Moving {
+            let mut mv = WriteView {
                 vel: tail(&mut v, first),
                 omega: tail(&mut w, first),
                 force: tail(&mut f, first),

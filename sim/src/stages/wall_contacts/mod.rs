@@ -1,112 +1,116 @@
-//! The per-bead stage that closes a step: find and compute the beads' wall contacts, wall
-//! by wall over the beads near each (adding them to the pair stage's sums), then add
-//! gravity and give the second half kick with the state check ([`crate::stages::wall_contacts::gravity_and_kick`]). It
-//! also notes whether any bead is past a sink, so the next step's exchange can skip its
-//! own pass over the beads when none is.
+//! The wall-contacts stage, which closes a step: each particle's wall contacts, wall by
+//! wall over the particles near each (added to the pair contacts' sums), then gravity and
+//! the second half kick with the state check ([`gravity_and_kick`]), over a thread's
+//! range of particles in one pass. It also notes whether any particle is past a sink, so
+//! the next step's exchange can skip its own pass over the particles when none is.
 //!
-//! Beads are independent here (each reads only its own state), so threads take the same
-//! contiguous chunks of beads as in the pair stage; each chunk keeps its wall contacts
+//! Particles are independent here (each reads only its own state), so threads take the
+//! same contiguous ranges as in the pair contacts; each range keeps its wall contacts
 //! for its next pass, and they are joined in key order only when needed
-//! ([`WallContacts`]): the result is the same bits for any number of chunks.
+//! ([`WallContacts`]): the result is the same bits for any number of ranges.
 
 pub(crate) mod gravity_and_kick;
 
-use crate::particles::Particles;
-use crate::physics::contact::kernel::{Block, Geometry, Kernel, BLOCK};
-use crate::physics::contact::{PartContext, MAX_HISTORY};
-use crate::physics::material::MaterialTable;
+use crate::particles::{Particles, ReadView, WriteView};
+use crate::physics::contact::kernel::{Block, Kernel, BLOCK};
+use crate::physics::contact::{Coefficients, Geometry, History, PartContext, MAX_HISTORY};
+use crate::physics::material::{MaterialId, MaterialTable};
 use crate::physics::wall::{Shape, Wall, WallHit};
-use crate::speed::floor_lanes::floor_hits_widest;
+use crate::speed::floor_lanes::{floor_hits_widest, Lanes};
 use crate::speed::floor_lists::{Hits, SawList};
-use crate::speed::pool::Team;
-use crate::speed::soa::{Vec3s, Vec3sMut, Vec3sRef};
-use crate::stages::contact_history::{History, WallCursor, WallHistory, WallKey};
-use crate::stages::pair_contacts::Worst;
+use crate::speed::isa::Isa;
+use crate::speed::pool::{Pool, STAGE_WALLS};
+use crate::stages::contact_history::{WallCursor, WallHistory, WallKey};
+use crate::stages::state_check::Worst;
 use crate::world::Sink;
 use crate::Vec3;
 
-/// Beads whose floor hits are found in one call (the hits still in L1 when taken).
+/// Particles whose floor hits are found in one call (the hits still in L1 when taken).
 const FLOOR_BATCH: usize = 64;
 
-/// What the pass reads besides the beads.
-pub struct BeadInputs<'a, K> {
+/// What the stage reads besides the particles.
+pub(crate) struct WallInputs<'a, K> {
     pub kernel: &'a K,
-    pub ctx: PartContext<'a>,
+    pub ctx: PartContext,
     pub materials: &'a MaterialTable,
+    pub coefficients: &'a [Coefficients],
     pub walls: &'a [Wall],
     /// Displacement and velocity of each body.
     pub bodies: &'a [(Vec3, Vec3)],
     pub sinks: &'a [Sink],
     pub gravity: Vec3,
-    /// Per wall, the beads that may touch it, in increasing index ([`beads_by_wall`] of
-    /// the sets of [`near_walls`]; every bead for walls from 32 on; none for listed
-    /// sawtooth walls, whose beads are those the list's test finds a hit for).
+    /// Per wall, the particles that may touch it, in increasing index (none for listed
+    /// floors, whose particles are those the list's test finds a hit for).
     pub by_wall: &'a [Vec<u32>],
-    /// The sawtooth walls' listed segments, made with `near` (none: those walls are
-    /// queried bead by bead).
+    /// The sawtooth walls' listed segments (none: those walls are queried particle by
+    /// particle).
     pub saw: &'a [SawList],
     /// Half step and squared speed limit of the second half kick; `None` leaves the
     /// kick to a later stage (when body forces still have to act).
     pub kick: Option<(f64, f64)>,
 }
 
-/// A chunk's new wall contacts (keys and history), its contacts of the last pass (when
-/// that ran in chunks), a hit buffer and a kernel block, reused from step to step. Each
-/// on its own cache lines: the chunks' threads update these vectors' lengths at every
+/// A range's new wall contacts (keys and history), its contacts of the last pass (when
+/// that ran in ranges), a hit buffer and a kernel block, reused from step to step. Each
+/// on its own cache lines: the ranges' threads update these vectors' lengths at every
 /// contact, and two of them sharing a line made two threads slower than one.
 #[derive(Debug, Default)]
 #[repr(align(128))]
-pub struct ChunkScratch {
+struct ChunkScratch {
     keys: Vec<WallKey>,
     data: Vec<History>,
     old: WallHistory,
     hits: Vec<WallHit>,
-    /// The floor's hits of a batch of beads, with their beads.
+    /// The floor's hits of a batch of particles, with their particles.
     floor: Vec<(u32, WallHit)>,
     block: Option<Box<Block>>,
     /// This step's tests of the listed sawtooth segments, one per list.
     saw: Vec<Hits>,
 }
 
-/// The wall contacts from one step to the next: one history, or, after a pass in chunks,
-/// each chunk's in its scratch (`ChunkScratch::old`), so that no thread reads contacts
-/// another thread wrote; joined only when the chunks change or the whole is asked for.
+/// The wall contacts from one step to the next: one history, or, after a pass in
+/// ranges, each range's in its scratch (`ChunkScratch::old`), so that no thread reads
+/// contacts another thread wrote; joined only when the ranges change or the whole is
+/// asked for. With them, the floors' segments four at a time ([`Lanes`]), per wall.
 #[derive(Debug, Default)]
-pub struct WallContacts {
+pub(crate) struct WallContacts {
     joined: WallHistory,
-    /// The bounds of the chunks that hold the contacts, if they do.
+    /// The bounds of the ranges that hold the contacts, if they do.
     per_chunk: Option<Vec<usize>>,
+    scratch: Vec<ChunkScratch>,
+    /// Per wall, a sawtooth floor's lanes (made at the first pass).
+    lanes: Vec<Option<Lanes>>,
 }
 
 impl WallContacts {
     pub fn new(stride: usize) -> Self {
         WallContacts {
             joined: WallHistory::new(stride),
-            per_chunk: None,
+            ..Default::default()
         }
     }
 
-    /// All the contacts in one history (in bead order), to read or edit.
-    pub fn join(&mut self, scratch: &[ChunkScratch]) -> &mut WallHistory {
+    /// All the contacts in one history (in particle order), to read or edit.
+    pub fn join(&mut self) -> &mut WallHistory {
         if let Some(b) = self.per_chunk.take() {
-            concat(&scratch[..b.len() - 1], &mut self.joined);
+            concat(&self.scratch[..b.len() - 1], &mut self.joined);
         }
         &mut self.joined
     }
 
     /// A copy of all the contacts in one history.
-    pub fn to_history(&self, scratch: &[ChunkScratch]) -> WallHistory {
+    pub fn to_history(&self) -> WallHistory {
         let mut w = self.joined.clone();
         if let Some(b) = &self.per_chunk {
-            concat(&scratch[..b.len() - 1], &mut w);
+            concat(&self.scratch[..b.len() - 1], &mut w);
         }
         w
     }
 
     /// How many contacts there are.
-    pub fn len(&self, scratch: &[ChunkScratch]) -> usize {
+    pub fn len(&self) -> usize {
         match &self.per_chunk {
-            Some(b) => scratch[..b.len() - 1]
+            Some(b) => self.scratch[..b.len() - 1]
                 .iter()
                 .map(|s| s.old.keys.len())
                 .sum(),
@@ -119,10 +123,15 @@ impl WallContacts {
         self.joined = h;
         self.per_chunk = None;
     }
+
+    /// The floors' lanes are made again at the next pass (the walls may have changed).
+    pub fn forget_walls(&mut self) {
+        self.lanes.clear();
+    }
 }
 
-/// The chunks' contacts in place of those of `into`, in key order (each chunk's are in
-/// key order, by wall first, so the chunks' are interleaved).
+/// The ranges' contacts in place of those of `into`, in key order (each range's are in
+/// key order, by wall first, so the ranges' are interleaved).
 fn concat(chunks: &[ChunkScratch], into: &mut WallHistory) {
     into.keys.clear();
     into.data.clear();
@@ -135,17 +144,17 @@ fn concat(chunks: &[ChunkScratch], into: &mut WallHistory) {
 
 /// What a pass found.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Found {
+pub(crate) struct Found {
     /// Largest wall overlap.
     pub worst: Worst,
-    /// Some bead is not finite or too fast after the kick.
+    /// Some particle is not finite or too fast after the kick.
     pub bad: bool,
-    /// Some bead is past a sink.
+    /// Some particle is past a sink.
     pub past_sink: bool,
 }
 
 impl Found {
-    /// With what closing the step found: (past a sink, failed the state check).
+    /// With what gravity and the kick found: (past a sink, failed the state check).
     fn then_close(&mut self, (past, bad): (bool, bool)) {
         self.past_sink |= past;
         self.bad |= bad;
@@ -160,129 +169,72 @@ impl Found {
     }
 }
 
-/// The beads' fields the pass only reads.
-pub(crate) struct Fixed<'a> {
-    pub id: &'a [u64],
-    pub pos: Vec3sRef<'a>,
-    pub radius: &'a [f64],
-    pub mass: &'a [f64],
-    pub inv_mass: &'a [f64],
-    pub inv_inertia: &'a [f64],
-    pub material: &'a [crate::physics::material::MaterialId],
-}
-
-/// The beads' fields the pass writes, for one chunk.
-pub(crate) struct Moving<'a> {
-    pub vel: Vec3sMut<'a>,
-    pub omega: Vec3sMut<'a>,
-    pub force: Vec3sMut<'a>,
-    pub torque: Vec3sMut<'a>,
-    pub spin: &'a mut [f64],
-}
-
-/// Runs the pass over `p` in the chunks that `bounds` gives (beads `bounds[c]..bounds[c +
-/// 1]`, chunk c on thread c; one chunk: on this thread), reading last step's wall
-/// contacts from `walls` and leaving the new ones there.
-pub fn run<K: Kernel>(
-    inp: &BeadInputs<'_, K>,
+/// Runs the stage over `p` in the ranges that `bounds` gives (particles `bounds[c]..
+/// bounds[c + 1]`, range c on thread c of `pool`; one range: on this thread), reading
+/// last step's wall contacts from `walls` and leaving the new ones there.
+pub(crate) fn run<K: Kernel>(
+    inp: &WallInputs<'_, K>,
     p: &mut Particles,
-    scratch: &mut Vec<ChunkScratch>,
-    team: &Team,
+    pool: &Pool,
     bounds: &[usize],
     walls: &mut WallContacts,
 ) -> Found {
-    let Particles {
-        id,
-        pos,
-        vel,
-        omega,
-        force,
-        torque,
-        spin_resist,
-        radius,
-        mass,
-        inv_mass,
-        inv_inertia,
-        material,
-    } = p;
-    let fixed = Fixed {
-        id,
-        pos: pos.view(),
-        radius,
-        mass,
-        inv_mass,
-        inv_inertia,
-        material,
-    };
-    let n = fixed.pos.len();
+    if walls.lanes.len() != inp.walls.len() {
+        walls.lanes = inp
+            .walls
+            .iter()
+            .map(|w| match &w.shape {
+                Shape::Sawtooth(st) => Some(Lanes::of(st)),
+                _ => None,
+            })
+            .collect();
+    }
+    let (read, write) = p.views();
+    let n = read.pos.len();
     let count = bounds.len().max(2) - 1;
+    let WallContacts {
+        joined,
+        per_chunk,
+        scratch,
+        lanes,
+    } = walls;
     if scratch.len() < count {
         scratch.resize_with(count, ChunkScratch::default);
     }
-    let stride = walls.joined.stride;
+    let lanes = &lanes[..];
+    let stride = joined.stride;
     if count == 1 || bounds[count] != n {
-        walls.join(scratch);
-        let m = Moving {
-            vel: vel.view_mut(),
-            omega: omega.view_mut(),
-            force: force.view_mut(),
-            torque: torque.view_mut(),
-            spin: spin_resist,
-        };
+        if let Some(b) = per_chunk.take() {
+            concat(&scratch[..b.len() - 1], joined);
+        }
         let sc = &mut scratch[0];
-        let found = chunk(inp, &fixed, 0, m, sc, &walls.joined);
-        std::mem::swap(&mut walls.joined.keys, &mut sc.keys);
-        std::mem::swap(&mut walls.joined.data, &mut sc.data);
+        let found = chunk(inp, lanes, &read, 0, write, sc, joined);
+        std::mem::swap(&mut joined.keys, &mut sc.keys);
+        std::mem::swap(&mut joined.data, &mut sc.data);
         return found;
     }
-    // each chunk reads its own last contacts if it had the same beads then
-    let own = walls.per_chunk.as_deref() == Some(bounds);
+    // each range reads its own last contacts if it had the same particles then
+    let own = per_chunk.as_deref() == Some(bounds);
     if !own {
-        walls.join(scratch);
+        if let Some(b) = per_chunk.take() {
+            concat(&scratch[..b.len() - 1], joined);
+        }
     }
-    let joined = &walls.joined;
-    let mut parts = Vec::with_capacity(count);
-    let (mut vel, mut omega, mut force, mut torque) = (
-        vel.view_mut(),
-        omega.view_mut(),
-        force.view_mut(),
-        torque.view_mut(),
-    );
-    let mut spin = &mut spin_resist[..];
-    for (w, sc) in bounds.windows(2).zip(scratch.iter_mut()) {
-        let len = w[1] - w[0];
-        parts.push((
-            (
-                vel.take_front(len),
-                omega.take_front(len),
-                force.take_front(len),
-                torque.take_front(len),
-            ),
-            crate::speed::soa::take_front(&mut spin, len),
-            sc,
-        ));
-    }
-    let found = team
-        .map(crate::speed::pool::STAGE_BEADS, parts, &|c,
-                                                       (
-            (vel, omega, force, torque),
-            spin,
-            sc,
-        )| {
-            let m = Moving {
-                vel,
-                omega,
-                force,
-                torque,
-                spin,
-            };
+    let joined = &*joined;
+    let parts: Vec<_> = write
+        .into_chunks(bounds)
+        .into_iter()
+        .zip(scratch.iter_mut())
+        .collect();
+    let found = pool
+        .map(STAGE_WALLS, parts, &|c, (m, sc)| {
             let found = if own {
                 let old = std::mem::take(&mut sc.old);
-                let f = chunk(inp, &fixed, bounds[c], m, sc, &old);
+                let f = chunk(inp, lanes, &read, bounds[c], m, sc, &old);
                 sc.old = old;
                 f
             } else {
-                chunk(inp, &fixed, bounds[c], m, sc, joined)
+                chunk(inp, lanes, &read, bounds[c], m, sc, joined)
             };
             std::mem::swap(&mut sc.keys, &mut sc.old.keys);
             std::mem::swap(&mut sc.data, &mut sc.old.data);
@@ -291,62 +243,8 @@ pub fn run<K: Kernel>(
         })
         .into_iter()
         .fold(Found::default(), Found::then);
-    walls.per_chunk = Some(bounds.to_vec());
+    *per_chunk = Some(bounds.to_vec());
     found
-}
-
-/// How far (m) a wall body may move before the near-wall sets are made again.
-pub fn body_allowance(skin: f64) -> f64 {
-    0.5 * skin
-}
-
-/// Makes each bead's set of walls it may touch before the sets are made again: those
-/// whose clearance is within r + `margin`. The sets are made at every neighbour-list
-/// build and whenever a body has moved more than [`body_allowance`] since the last time;
-/// between two makings a bead moves at most one skin (half a skin from the list's
-/// reference positions either way) and a body at most the allowance, so `margin` =
-/// skin + allowance can never skip a wall a bead touches. Skipping walls that cannot be
-/// touched changes no result.
-pub fn near_walls(
-    pos: &Vec3s,
-    radius: &[f64],
-    walls: &[Wall],
-    bodies: &[(Vec3, Vec3)],
-    margin: f64,
-    out: &mut Vec<u32>,
-) {
-    out.clear();
-    out.extend(pos.iter().zip(radius).map(|(x, &r)| {
-        let mut m = 0u32;
-        for (wi, wall) in walls.iter().enumerate().take(32) {
-            let (disp, _) = bodies[wall.body];
-            // a relative allowance on top covers rounding in the clearance
-            if wall.shape.clearance(x - disp) <= (r + margin) * (1.0 + 1e-9) {
-                m |= 1 << wi;
-            }
-        }
-        m
-    }));
-}
-
-/// Per wall, the beads that may touch it, in increasing index: below wall 32 those
-/// whose set of near walls has it, from 32 on (no bit in the sets) every bead; none for
-/// the walls of `skip` (bit w: wall w).
-pub fn beads_by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u32>>) {
-    out.resize_with(walls, Vec::new);
-    for (w, beads) in out.iter_mut().enumerate() {
-        beads.clear();
-        let bit = if w < 32 { 1u32 << w } else { 0 };
-        if skip & bit != 0 {
-            continue;
-        }
-        beads.extend(
-            (0u32..)
-                .zip(near)
-                .filter(|&(_, &m)| bit == 0 || m & bit != 0)
-                .map(|(i, _)| i),
-        );
-    }
 }
 
 /// Runs the kernel over the block, keeps the history and adds each output to its bead
@@ -356,11 +254,11 @@ pub fn beads_by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u3
 #[inline(never)]
 fn flush<K: Kernel>(
     kernel: &K,
-    ctx: &PartContext<'_>,
+    ctx: &PartContext,
     b: &mut Block,
     sc_data: &mut Vec<History>,
     first: usize,
-    m: &mut Moving<'_>,
+    m: &mut WriteView<'_>,
 ) {
     kernel.run(ctx, b);
     // the block's contacts are the next of `sc_data`, in order: their slots are made
@@ -394,14 +292,8 @@ struct Out<'a> {
 impl Out<'_> {
     /// Adds a contact (with its last history) to the block, its slot the next of `keys`.
     #[inline(always)]
-    fn push(
-        &mut self,
-        key: WallKey,
-        g: &Geometry,
-        p: &crate::physics::material::PairParams,
-        hist: &History,
-    ) {
-        self.block.push(self.keys.len() as u32, g, p, hist);
+    fn push(&mut self, key: WallKey, g: &Geometry, k: &Coefficients, hist: &History) {
+        self.block.push(self.keys.len() as u32, g, k, hist);
         self.keys.push(key);
     }
 }
@@ -410,7 +302,7 @@ impl Out<'_> {
 struct WallEnv {
     wi: u32,
     bvel: Vec3,
-    material: crate::physics::material::MaterialId,
+    material: MaterialId,
     first: usize,
 }
 
@@ -419,14 +311,14 @@ struct WallEnv {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn wall_contact<K: Kernel>(
-    inp: &BeadInputs<'_, K>,
-    b: &Fixed<'_>,
+    inp: &WallInputs<'_, K>,
+    b: &ReadView<'_>,
     env: &WallEnv,
     cursor: &mut WallCursor<'_>,
     i: usize,
     h: &WallHit,
     out: &mut Out<'_>,
-    m: &mut Moving<'_>,
+    m: &mut WriteView<'_>,
 ) {
     let first = env.first;
     let r = b.radius[i];
@@ -443,7 +335,7 @@ fn wall_contact<K: Kernel>(
     let g = Geometry::new(
         i as u32, env.wi, true, pair, h.normal, h.overlap, r, b.mass[i], r, 0.0, vrel,
     );
-    out.push(key, &g, &inp.ctx.pairs[pair as usize], hist);
+    out.push(key, &g, &inp.coefficients[pair as usize], hist);
     out.worst.see(h.overlap, r, b.id[i]);
     if out.block.is_full() {
         flush(inp.kernel, &inp.ctx, out.block, out.data, first, m);
@@ -454,29 +346,17 @@ fn wall_contact<K: Kernel>(
 /// blocks, added to the pair stage's sums; then per bead gravity and the kick.
 #[inline(always)]
 fn chunk<K: Kernel>(
-    inp: &BeadInputs<'_, K>,
-    b: &Fixed<'_>,
+    inp: &WallInputs<'_, K>,
+    lanes: &[Option<Lanes>],
+    b: &ReadView<'_>,
     first: usize,
-    m: Moving<'_>,
+    mut whole: WriteView<'_>,
     sc: &mut ChunkScratch,
     old_walls: &WallHistory,
 ) -> Found {
     // every view cut to one length, so that each index is checked once
-    let count = m.spin.len();
-    let Moving {
-        mut vel,
-        mut omega,
-        mut force,
-        mut torque,
-        spin,
-    } = m;
-    let mut m = Moving {
-        vel: vel.cut(count),
-        omega: omega.cut(count),
-        force: force.cut(count),
-        torque: torque.cut(count),
-        spin: &mut spin[..count],
-    };
+    let count = whole.len();
+    let mut m = whole.cut(count);
     let bpos = b.pos.cut(b.radius.len());
     let ChunkScratch {
         keys,
@@ -487,7 +367,7 @@ fn chunk<K: Kernel>(
         saw,
         ..
     } = sc;
-    let isa = crate::speed::isa::Isa::detected();
+    let isa = Isa::detected();
     keys.clear();
     data.clear();
     let block = block.get_or_insert_with(|| Block::new(old_walls.stride));
@@ -526,8 +406,8 @@ fn chunk<K: Kernel>(
         let near = inp.by_wall.get(wi).map_or(&[][..], Vec::as_slice);
         let beads = &near[near.partition_point(|&k| (k as usize) < first)
             ..near.partition_point(|&k| (k as usize) < end)];
-        match &wall.shape {
-            Shape::Plane(pl) => {
+        match (&wall.shape, lanes.get(wi).and_then(Option::as_ref)) {
+            (Shape::Plane(pl), _) => {
                 for &k in beads {
                     let i = k as usize;
                     if let Some(h) = pl.hit(bpos.get(i) - disp, b.radius[i]) {
@@ -536,18 +416,18 @@ fn chunk<K: Kernel>(
                 }
             }
             // the floor's own arm: its queries four segments at a time, a batch of beads
-            // at a time (`saw_lanes`), the match of `Shape::hits` left out
-            Shape::Sawtooth(st) => {
+            // at a time ([`crate::speed::floor_lanes`]), the match of `Shape::hits` left out
+            (Shape::Sawtooth(st), Some(lanes)) => {
                 for part in beads.chunks(FLOOR_BATCH) {
                     floor.clear();
-                    floor_hits_widest(isa, st, part, bpos, disp, b.radius, floor);
+                    floor_hits_widest(isa, st, lanes, part, bpos, disp, b.radius, floor);
                     for (k, hit) in floor.iter() {
                         let i = *k as usize;
                         wall_contact(inp, b, &env, &mut cursor, i, hit, &mut out, &mut m);
                     }
                 }
             }
-            shape => {
+            (shape, _) => {
                 for &k in beads {
                     let i = k as usize;
                     hits.clear();
@@ -565,40 +445,17 @@ fn chunk<K: Kernel>(
         ..Found::default()
     };
 
-    found.then_close(
-        crate::stages::wall_contacts::gravity_and_kick::close_widest(
-            crate::speed::isa::Isa::detected(),
-            crate::stages::wall_contacts::gravity_and_kick::Closing {
-                gravity: inp.gravity,
-                sinks: inp.sinks,
-                bodies: inp.bodies,
-                kick: inp.kick,
-            },
-            b,
-            first,
-            &mut m,
-        ),
-    );
+    found.then_close(gravity_and_kick::close_widest(
+        Isa::detected(),
+        gravity_and_kick::Closing {
+            gravity: inp.gravity,
+            sinks: inp.sinks,
+            bodies: inp.bodies,
+            kick: inp.kick,
+        },
+        b,
+        first,
+        &mut m,
+    ));
     found
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn beads_by_wall_lists_each_wall_s_beads_and_skips_listed_walls() {
-        // bead 0 near walls 0 and 2, bead 1 none, bead 2 wall 2, bead 3 walls 0 and 1
-        let near = [0b101, 0, 0b100, 0b011];
-        let mut by = vec![vec![9]; 7];
-        beads_by_wall(&near, 3, 0, &mut by);
-        assert_eq!(by, vec![vec![0, 3], vec![3], vec![0, 2]]);
-        beads_by_wall(&near, 3, 0b001, &mut by);
-        assert_eq!(by, vec![vec![], vec![3], vec![0, 2]]);
-        // walls from 32 on have no bit in the sets: every bead looks at them
-        beads_by_wall(&near, 40, 0, &mut by);
-        assert_eq!(by.len(), 40);
-        assert!(by[5].is_empty());
-        assert_eq!(by[35], vec![0, 1, 2, 3]);
-    }
 }

@@ -1,53 +1,70 @@
-//! The seed paper's contact model fused into one kernel: [`super::hertz`] +
-//! [`super::mindlin_no_slip`] + [`super::rolling_type_a`], the same arithmetic in the
-//! same order, computed in registers for one contact at a time. The registry chooses it
-//! whenever a model is made of exactly these three parts; the tests below hold it to the
-//! parts bit for bit, so the physics stays defined by the three part files.
+//! The seed paper's contact model fused into one kernel: [`hertz`], [`mindlin_no_slip`]
+//! and [`rolling_type_a`], the same arithmetic in the same order, computed in registers
+//! for one contact at a time. The engine chooses it whenever a model is made of exactly these
+//! three parts ([`KERNEL`]); the tests below hold it to the parts bit for bit, so the
+//! physics stays defined by the three part files.
+//!
+//! [`hertz`]: crate::physics::contact::hertz
+//! [`mindlin_no_slip`]: crate::physics::contact::mindlin_no_slip
+//! [`rolling_type_a`]: crate::physics::contact::rolling_type_a
 
-use crate::physics::contact::kernel::{Block, Kernel, BLOCK};
-use crate::physics::contact::PartContext;
+use super::FusedKernel;
+use crate::physics::contact::kernel::{Block, BLOCK};
+use crate::physics::contact::{hertz, mindlin_no_slip, rolling_type_a, PartContext, Registered};
 use crate::speed::isa::Isa;
 use crate::Vec3;
 
-#[derive(Debug, Clone, Copy, Default)]
-pub struct HertzMindlinTypeA;
+/// The parts it stands for, and its loop.
+pub const KERNEL: FusedKernel = FusedKernel {
+    name: "hertz_mindlin_type_a",
+    parts: &["hertz", "mindlin_no_slip", "type_a"],
+    run,
+};
+
+/// Where each part's coefficients lie in the block: the parts' own slots, laid out in
+/// the order they act.
+const E_STAR: usize = hertz::E_STAR;
+const DAMP_N: usize = hertz::DAMP_N;
+const MINDLIN: usize = <hertz::Hertz as Registered>::INFO.coefficients;
+const G_STAR: usize = MINDLIN + mindlin_no_slip::G_STAR;
+const DAMP_T: usize = MINDLIN + mindlin_no_slip::DAMP_T;
+const FRICTION: usize = MINDLIN + mindlin_no_slip::FRICTION;
+const TYPE_A: usize = MINDLIN + <mindlin_no_slip::MindlinNoSlip as Registered>::INFO.coefficients;
+const ROLLING_FRICTION: usize = TYPE_A + rolling_type_a::ROLLING_FRICTION;
+
+/// Runs the block on the widest instruction set this CPU has.
+pub fn run(ctx: &PartContext, b: &mut Block) {
+    run_on(Isa::detected(), ctx, b);
+}
 
 /// Below this sliding speed (m/s) the sliding direction is taken from the trial force
 /// (as in the tangential part).
 const SLIP_SPEED_EPS: f64 = 1e-12;
 
-impl HertzMindlinTypeA {
-    /// Runs the block on `isa`, or on the baseline where this CPU lacks it.
-    pub fn run_on(isa: Isa, ctx: &PartContext<'_>, b: &mut Block) {
-        #[cfg(target_arch = "x86_64")]
-        match isa {
-            Isa::Avx512 if isa.supported() => {
-                // SAFETY: the CPU has AVX-512F, checked by `supported` just above.
-                #[allow(unsafe_code)]
-                unsafe {
-                    run_avx512(ctx, b)
-                };
-                return;
-            }
-            Isa::Avx2 if isa.supported() => {
-                // SAFETY: the CPU has AVX2, checked by `supported` just above.
-                #[allow(unsafe_code)]
-                unsafe {
-                    run_avx2(ctx, b)
-                };
-                return;
-            }
-            _ => {}
+/// Runs the block on `isa`, or on the baseline where this CPU lacks it.
+pub fn run_on(isa: Isa, ctx: &PartContext, b: &mut Block) {
+    #[cfg(target_arch = "x86_64")]
+    match isa {
+        Isa::Avx512 if isa.supported() => {
+            // SAFETY: the CPU has AVX-512F, checked by `supported` just above.
+            #[allow(unsafe_code)]
+            unsafe {
+                run_avx512(ctx, b)
+            };
+            return;
         }
-        let _ = isa;
-        run_block(ctx, b);
+        Isa::Avx2 if isa.supported() => {
+            // SAFETY: the CPU has AVX2, checked by `supported` just above.
+            #[allow(unsafe_code)]
+            unsafe {
+                run_avx2(ctx, b)
+            };
+            return;
+        }
+        _ => {}
     }
-}
-
-impl Kernel for HertzMindlinTypeA {
-    fn run(&self, ctx: &PartContext<'_>, b: &mut Block) {
-        Self::run_on(Isa::detected(), ctx, b);
-    }
+    let _ = isa;
+    run_block(ctx, b);
 }
 
 /// The kernel loop compiled for AVX2. Unsafe only because it must not run on a CPU
@@ -55,7 +72,7 @@ impl Kernel for HertzMindlinTypeA {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(unsafe_code)]
-unsafe fn run_avx2(ctx: &PartContext<'_>, b: &mut Block) {
+unsafe fn run_avx2(ctx: &PartContext, b: &mut Block) {
     run_block(ctx, b);
 }
 
@@ -64,12 +81,12 @@ unsafe fn run_avx2(ctx: &PartContext<'_>, b: &mut Block) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[allow(unsafe_code)]
-unsafe fn run_avx512(ctx: &PartContext<'_>, b: &mut Block) {
+unsafe fn run_avx512(ctx: &PartContext, b: &mut Block) {
     run_block(ctx, b);
 }
 
 #[inline(always)]
-fn run_block(ctx: &PartContext<'_>, b: &mut Block) {
+fn run_block(ctx: &PartContext, b: &mut Block) {
     let dt = ctx.dt;
     // One straight-line body per contact: each branch of the parts is computed both
     // ways and the right value selected (the same values as the parts' branches),
@@ -82,13 +99,13 @@ fn run_block(ctx: &PartContext<'_>, b: &mut Block) {
         // normal: Hertz with restitution damping
         let sqrt_rd = (b.r_eff[q] * overlap).sqrt();
         let root = (sqrt_rd * b.m_eff[q]).sqrt();
-        let elastic = (4.0 / 3.0) * b.e_star[q] * sqrt_rd * overlap;
-        let fn_total = elastic + b.damp_n[q] * root * b.vn[q];
+        let elastic = (4.0 / 3.0) * b.coef[E_STAR][q] * sqrt_rd * overlap;
+        let fn_total = elastic + b.coef[DAMP_N][q] * root * b.vn[q];
 
         // tangential: no-slip Mindlin, history F_te (3) and S_t (1) at offset 0
         let f0 = Vec3::new(b.hist[0][q], b.hist[1][q], b.hist[2][q]);
         let s_prev = b.hist[3][q];
-        let s_t = 8.0 * b.g_star[q] * sqrt_rd;
+        let s_t = 8.0 * b.coef[G_STAR][q] * sqrt_rd;
         let size2 = f0.norm_squared();
         let fr = f0 - n * f0.dot(&n);
         let in_plane2 = fr.norm_squared();
@@ -96,8 +113,8 @@ fn run_block(ctx: &PartContext<'_>, b: &mut Block) {
         let f1 = pick(size2 > 0.0, pick(in_plane2 > 0.0, fs, fr), f0);
         let f2 = pick(s_prev > 0.0 && s_t < s_prev, f1 * (s_t / s_prev), f1);
         let f3 = f2 + vt * (s_t * dt);
-        let ft_stick = -f3 - vt * (b.damp_t[q] * root);
-        let limit = b.friction[q] * fn_total.abs();
+        let ft_stick = -f3 - vt * (b.coef[DAMP_T][q] * root);
+        let limit = b.coef[FRICTION][q] * fn_total.abs();
         let slide = ft_stick.norm_squared() > limit * limit;
         let speed2 = vt.norm_squared();
         let m2 = f3.norm_squared();
@@ -127,7 +144,7 @@ fn run_block(ctx: &PartContext<'_>, b: &mut Block) {
         let tj = Vec3::zeros() + arm * b.r_j[q];
 
         // rolling: type A spin resistance on each particle
-        let mr = b.rolling_friction[q] * fn_total.abs();
+        let mr = b.coef[ROLLING_FRICTION][q] * fn_total.abs();
         b.force[0][q] = force.x;
         b.force[1][q] = force.y;
         b.force[2][q] = force.z;
@@ -154,9 +171,9 @@ fn pick(c: bool, a: Vec3, b: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::contact::kernel::{Generic, Geometry};
-    use crate::physics::contact::{ContactModel, ModelSpec, MAX_HISTORY};
-    use crate::physics::material::PairParams;
+    use crate::physics::contact::kernel::{Generic, Kernel};
+    use crate::physics::contact::{ContactModel, Geometry, ModelSpec, MAX_HISTORY};
+    use crate::physics::material::{Material, MaterialTable, PairCoefficients};
 
     /// Test inputs in [0, 1) and in [-1, 1) ([`crate::testing::uniform`]).
     struct Lcg<F: FnMut() -> f64>(F);
@@ -169,18 +186,50 @@ mod tests {
         }
     }
 
+    /// Two materials and their three pairs, with and without rolling friction.
+    fn materials() -> MaterialTable {
+        let mut t = MaterialTable::default();
+        let a = t.add(Material::from_shear_modulus(2468.0, 2.7e7, 0.23));
+        let b = t.add(Material::from_shear_modulus(1070.0, 4.4e7, 0.39));
+        let c = |restitution, friction, rolling_friction| PairCoefficients {
+            restitution,
+            friction,
+            rolling_friction,
+        };
+        t.set_pair(a, a, c(0.9, 0.8, 0.03));
+        t.set_pair(a, b, c(0.3, 0.2, 0.0));
+        t.set_pair(b, b, c(1.0, 0.5, 0.1));
+        t
+    }
+
+    #[test]
+    fn the_engine_chooses_it_for_the_papers_model_only() {
+        let t = materials();
+        let m = ContactModel::build(&ModelSpec::default(), &t).expect("builds");
+        assert_eq!(m.fused().map(|f| f.name), Some("hertz_mindlin_type_a"));
+        assert!(m.unfused().fused().is_none());
+        let spec = ModelSpec {
+            rolling: None,
+            ..Default::default()
+        };
+        assert!(ContactModel::build(&spec, &t)
+            .expect("builds")
+            .fused()
+            .is_none());
+        // its coefficient slots are where the parts lay them out
+        let m = ContactModel::build(&ModelSpec::default(), &t).expect("builds");
+        let at: Vec<usize> = m.parts().map(|(_, s)| s.coefficients).collect();
+        assert_eq!(at, [0, MINDLIN, TYPE_A]);
+        assert_eq!(m.coefficients_len(), ROLLING_FRICTION + 1);
+    }
+
     #[test]
     fn same_bits_as_the_parts() {
-        let model = ContactModel::from_spec(&ModelSpec::default()).expect("builds");
+        let t = materials();
+        let model = ContactModel::build(&ModelSpec::default(), &t).expect("builds");
         let generic = Generic(&model);
-        let pairs = [
-            PairParams::derive(6.6e7, 2.7e7, 0.9, 0.8, 0.03),
-            PairParams::derive(1.2e8, 4.4e7, 0.3, 0.2, 0.0),
-        ];
-        let ctx = PartContext {
-            dt: 1.5e-6,
-            pairs: &pairs,
-        };
+        let table = model.coefficients();
+        let ctx = PartContext { dt: 1.5e-6 };
         let mut rng = Lcg(crate::testing::uniform(7));
         let (mut slid, mut stuck, mut unloaded) = (0, 0, 0);
         let mut fused = Block::new(model.history_len());
@@ -196,7 +245,7 @@ mod tests {
             } else {
                 vrel
             };
-            let pair = case % 2;
+            let pair = case % table.len();
             let g = Geometry::new(
                 1,
                 2,
@@ -214,6 +263,7 @@ mod tests {
                 r_j,
                 vrel,
             );
+            let k = &table[pair];
             let mut hist = [0.0; MAX_HISTORY];
             if case % 4 != 0 {
                 // a stored force in some direction and a previous stiffness either side
@@ -221,22 +271,18 @@ mod tests {
                 for h in hist.iter_mut().take(3) {
                     *h = rng.sym() * 1e-4 * 10f64.powf(-3.0 * rng.next());
                 }
-                hist[3] = 8.0
-                    * pairs[pair].g_star
-                    * (g.r_eff * g.overlap).sqrt()
-                    * (0.9 + 0.2 * rng.next());
+                hist[3] = 8.0 * k[G_STAR] * (g.r_eff * g.overlap).sqrt() * (0.9 + 0.2 * rng.next());
             }
-            fused.push(case as u32, &g, &pairs[pair], &hist);
-            parts.push(case as u32, &g, &pairs[pair], &hist);
-            let q = fused.len - 1;
+            fused.push(case as u32, &g, k, &hist);
+            parts.push(case as u32, &g, k, &hist);
             if fused.is_full() || case == 19_999 {
                 let input = fused.clone();
-                HertzMindlinTypeA.run(&ctx, &mut fused);
+                KERNEL.run(&ctx, &mut fused);
                 generic.run(&ctx, &mut parts);
                 // every instruction set this CPU has gives the same bits
                 for isa in Isa::available() {
                     let mut b = input.clone();
-                    HertzMindlinTypeA::run_on(isa, &ctx, &mut b);
+                    run_on(isa, &ctx, &mut b);
                     for q in 0..b.len {
                         assert_eq!(
                             format!("{:?} {:?}", b.output(q), b.hist.map(|h| h[q])),
@@ -256,7 +302,7 @@ mod tests {
                     let nq = Vec3::new(fused.n[0][q], fused.n[1][q], fused.n[2][q]);
                     let fn_ = a.force.dot(&nq).abs();
                     let tangential = (a.force - nq * a.force.dot(&nq)).norm();
-                    if tangential >= fused.friction[q] * fn_ * (1.0 - 1e-9) {
+                    if tangential >= fused.coef[FRICTION][q] * fn_ * (1.0 - 1e-9) {
                         slid += 1;
                     } else {
                         stuck += 1;
@@ -265,10 +311,9 @@ mod tests {
                 fused.len = 0;
                 parts.len = 0;
             }
-            if hist[3] > 8.0 * pairs[pair].g_star * (g.r_eff * g.overlap).sqrt() {
+            if hist[3] > 8.0 * k[G_STAR] * (g.r_eff * g.overlap).sqrt() {
                 unloaded += 1;
             }
-            let _ = q;
         }
         // the comparison covered sliding, sticking and unloading contacts
         assert!(
