@@ -14,10 +14,11 @@ use crate::speed::floor_lists::WallLists;
 use crate::speed::pool::{StageParts, STAGE_FIRST, STAGE_PAIRS, STAGE_WALLS};
 use crate::speed::threads::Threads;
 use crate::stages::exchange::Exchange;
+use crate::stages::first_half::Moved;
 use crate::stages::neighbor_search::{NeighborSearch, Touches};
 use crate::stages::pair_contacts::{self, PairContacts};
-use crate::stages::state_check::{self, Limits};
-use crate::stages::wall_contacts::{self, WallContacts, WallInputs};
+use crate::stages::state_check::{self, Limits, Worst};
+use crate::stages::wall_contacts::{self, Found, WallContacts, WallInputs};
 use crate::stages::{body_forces, first_half, wall_motion, Stage, StageTimers};
 use crate::world::World;
 use crate::Vec3;
@@ -317,114 +318,137 @@ impl Simulation {
 
     /// The step: the stages in order, each timed under its name.
     fn step_with<K: Kernel>(&mut self, kernel: &K) -> Result<(), SimError> {
-        let (dt, n) = (self.world.dt, self.world.particles.len());
-        let t_end = self.world.time + dt;
-        let ctx = PartContext { dt };
         let mut t = Instant::now();
+        self.timed(Stage::Exchange, &mut t, Self::exchange);
+        let (chunks, moved) = self.timed(Stage::FirstHalf, &mut t, Self::first_half);
+        self.timed(Stage::WallMotion, &mut t, Self::wall_motion);
+        self.timed(Stage::NeighborSearch, &mut t, |s| {
+            s.neighbor_search(moved.past_limit)
+        });
+        let worst = self.timed(Stage::PairContacts, &mut t, |s| {
+            s.pair_contacts(kernel, chunks)
+        });
+        let found = self.timed(Stage::WallContacts, &mut t, |s| s.wall_contacts(kernel));
+        let bad = if self.body_forces.is_empty() {
+            found.bad
+        } else {
+            self.timed(Stage::BodyForces, &mut t, Self::body_forces)
+        };
+        self.world.time += self.world.dt;
+        self.world.step += 1;
+        self.timed(Stage::StateCheck, &mut t, |s| {
+            s.state_check(worst.then(found.worst), bad)
+        })?;
+        self.timed(Stage::Observers, &mut t, Self::observe);
+        self.timers.count_step();
+        Ok(())
+    }
 
+    /// Runs one stage and adds its time to `stage`'s; `t` is its start, and becomes the
+    /// next stage's.
+    #[inline(always)]
+    fn timed<R>(&mut self, stage: Stage, t: &mut Instant, f: impl FnOnce(&mut Self) -> R) -> R {
+        let r = f(self);
+        *t = self.timers.add(stage, *t);
+        r
+    }
+
+    fn exchange(&mut self) {
         let (search, pairs, walls) = (&mut self.search, &mut self.pairs, &mut self.walls);
         self.exchange.run(&mut self.world, search, pairs, walls);
-        t = self.timers.add(Stage::Exchange, t);
+    }
 
+    /// Plans the threads' ranges for this step (rebalancing, crowding), then the first
+    /// half over them. Returns the number of ranges and what the drift found.
+    fn first_half(&mut self) -> (usize, Moved) {
+        let (dt, n) = (self.world.dt, self.world.particles.len());
         let chunks = self.threads.plan(self.world.step, n);
         let th = &self.threads;
-        let moved = first_half::run(
-            &mut self.world.particles,
-            dt,
-            &search.list,
-            &th.pool,
-            th.split.bounds(),
-        );
-        pairs.advance(moved.fastest(), dt);
-        t = self.timers.add(Stage::FirstHalf, t);
+        let p = &mut self.world.particles;
+        let moved = first_half::run(p, dt, &self.search.list, &th.pool, th.split.bounds());
+        self.pairs.advance(moved.fastest(), dt);
+        (chunks, moved)
+    }
 
+    fn wall_motion(&mut self) {
+        let t_end = self.world.time + self.world.dt;
         wall_motion::run(&mut self.world, t_end, &mut self.bodies);
-        t = self.timers.add(Stage::WallMotion, t);
+    }
 
+    fn neighbor_search(&mut self, past_limit: bool) {
         let touches = Touches {
             world: &mut self.world,
-            pairs: &mut *pairs,
-            walls: &mut *walls,
+            pairs: &mut self.pairs,
+            walls: &mut self.walls,
             split: &mut self.threads.split,
         };
-        search.run(moved.past_limit, touches, &self.bodies, &self.model);
-        t = self.timers.add(Stage::NeighborSearch, t);
+        self.search
+            .run(past_limit, touches, &self.bodies, &self.model);
+    }
 
+    fn pair_contacts<K: Kernel>(&mut self, kernel: &K, chunks: usize) -> Worst {
         let physics = pair_contacts::Physics {
             kernel,
             materials: &self.world.materials,
             coefficients: self.model.coefficients(),
-            ctx,
+            ctx: PartContext { dt: self.world.dt },
         };
-        let th = &mut self.threads;
-        let p = &mut self.world.particles;
-        let worst = pair_contacts::run(
-            &physics,
-            p,
-            &search.list.pairs,
-            pairs,
-            &mut th.split,
-            &th.pool,
-            chunks,
-        );
-        t = self.timers.add(Stage::PairContacts, t);
+        let (th, p) = (&mut self.threads, &mut self.world.particles);
+        let (pairs, list) = (&mut self.pairs, &self.search.list.pairs);
+        pair_contacts::run(&physics, p, list, pairs, &mut th.split, &th.pool, chunks)
+    }
 
-        let kick_now = self.body_forces.is_empty();
-        let max_speed = self.limits.max_speed;
+    /// The wall contacts, gravity and (without body forces) the second half kick.
+    fn wall_contacts<K: Kernel>(&mut self, kernel: &K) -> Found {
+        let (dt, max_speed) = (self.world.dt, self.limits.max_speed);
+        let kick = self.body_forces.is_empty();
         let inputs = WallInputs {
             kernel,
-            ctx,
+            ctx: PartContext { dt },
             materials: &self.world.materials,
             coefficients: self.model.coefficients(),
             walls: &self.world.walls,
             bodies: &self.bodies,
             sinks: &self.world.sinks,
             gravity: self.world.gravity,
-            by_wall: &search.near.by_wall,
-            saw: &search.near.floor_lists,
-            kick: kick_now.then_some((0.5 * dt, max_speed * max_speed)),
+            by_wall: &self.search.near.by_wall,
+            saw: &self.search.near.floor_lists,
+            kick: kick.then_some((0.5 * dt, max_speed * max_speed)),
         };
-        let th = &self.threads;
-        let found = wall_contacts::run(
-            &inputs,
-            &mut self.world.particles,
-            &th.pool,
-            th.split.bounds(),
-            walls,
-        );
+        let (th, p) = (&self.threads, &mut self.world.particles);
+        let found = wall_contacts::run(&inputs, p, &th.pool, th.split.bounds(), &mut self.walls);
         self.exchange.past_sink = Some(found.past_sink);
-        t = self.timers.add(Stage::WallContacts, t);
+        found
+    }
 
-        let mut bad = found.bad;
-        if !kick_now {
-            bad = body_forces::run(
-                &self.body_forces,
-                t_end,
-                &mut self.world.particles,
-                dt,
-                max_speed,
-            );
-            t = self.timers.add(Stage::BodyForces, t);
-        }
+    /// The body forces and the second half kick after them; whether a particle failed
+    /// the quick state check.
+    fn body_forces(&mut self) -> bool {
+        let w = &mut self.world;
+        let t_end = w.time + w.dt;
+        body_forces::run(
+            &self.body_forces,
+            t_end,
+            &mut w.particles,
+            w.dt,
+            self.limits.max_speed,
+        )
+    }
 
-        self.world.time = t_end;
-        self.world.step += 1;
-        let limits = &self.limits;
+    fn state_check(&self, worst: Worst, bad: bool) -> Result<(), SimError> {
         state_check::run(
             &self.world,
-            worst.then(found.worst),
+            worst,
             bad,
-            limits,
+            &self.limits,
             self.step_info.fraction,
-        )?;
-        t = self.timers.add(Stage::StateCheck, t);
+        )
+    }
 
+    fn observe(&mut self) {
         for o in &mut self.observers {
             o.observe(&self.world);
         }
-        self.timers.add(Stage::Observers, t);
-        self.timers.count_step();
-        Ok(())
     }
 }
 
