@@ -2,8 +2,10 @@
 #![allow(dead_code)]
 
 use sim::particles::NewParticle;
-use sim::physics::contact::{ModelSpec, PartChoice};
-use sim::physics::material::{equivalent_youngs_modulus, Material, MaterialId, PairCoefficients};
+use sim::physics::contact::{registry, ModelSpec, PartChoice, Scope};
+use sim::physics::material::{
+    equivalent_youngs_modulus, Material, MaterialId, PairCoefficients, PairValues,
+};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{Simulation, SimulationBuilder, Vec3};
@@ -90,4 +92,28 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
     sxy / sxx
+}
+
+/// The seed paper's three pair values and every other per-pair value a registered part
+/// takes, at its declared example.
+pub fn every_pair_value(c: PairCoefficients) -> PairValues {
+    let mut v = PairValues::from(c);
+    for e in registry::PARTS {
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Pair) {
+            v.values.entry(p.name.to_string()).or_insert(p.example);
+        }
+    }
+    v
+}
+
+/// The registered part `name` of its category, with its model-wide parameters at their
+/// declared examples.
+pub fn example_choice(name: &str) -> PartChoice {
+    let mut c = PartChoice::named(name);
+    if let Some(e) = registry::PARTS.iter().find(|e| e.info.name == name) {
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Model) {
+            c.params.insert(p.name.to_string(), p.example);
+        }
+    }
+    c
 }

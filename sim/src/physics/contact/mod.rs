@@ -27,13 +27,12 @@ pub mod hooke;
 pub mod kernel;
 pub mod mindlin_no_slip;
 mod model;
-mod params;
 pub mod registry;
 pub mod rolling_type_a;
 pub mod sjkr;
 
+pub use crate::physics::params::{Bound, Param, PartParams, Scope, Values};
 pub use model::{ContactModel, ModelSpec, PartChoice};
-pub use params::{Bound, Param, PartParams, Scope, Values};
 
 use crate::error::SimError;
 use crate::physics::material::Material;

@@ -3,13 +3,13 @@
 //! pair's coefficients.
 
 use super::fused::{self, FusedKernel};
-use super::params::resolve;
 use super::{
     registry, Category, Coefficients, Contact, ContactPart, PairInput, PartContext, PartParams,
     Quantity, Scope, Slots, MAX_COEFFICIENTS, MAX_HISTORY,
 };
 use crate::error::SimError;
 use crate::physics::material::MaterialTable;
+use crate::physics::params::resolve;
 
 /// One part as config chooses it: its name and its model-wide parameters.
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -3,9 +3,9 @@
 //! line to [`PARTS`]; its name, category and parameters come from its own
 //! [`PartInfo`].
 
-use super::params::{refuse_unknown, resolve};
 use super::{Category, ContactPart, PartInfo, PartParams, Registered, Scope};
 use crate::error::SimError;
+use crate::physics::params::{refuse_unknown, resolve};
 
 /// A registered part: what it is, and how to make it from checked parameters.
 #[derive(Debug, Clone, Copy)]

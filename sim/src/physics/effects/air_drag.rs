@@ -2,10 +2,11 @@
 //! plug-in effect. In air (mu = 1.8e-5 Pa s) a 0.5 mm glass bead feels 8.5e-8 N at
 //! 1 m/s, about 5 % of its weight; on the Moon, in vacuum, it is absent.
 
+use super::{EffectInfo, Registered};
 use crate::error::SimError;
 use crate::hooks::BodyForce;
 use crate::particles::Particles;
-use crate::physics::contact::PartParams;
+use crate::physics::params::{Bound, Param, Scope, Values};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AirDrag {
@@ -13,34 +14,29 @@ pub struct AirDrag {
     pub viscosity: f64,
 }
 
-impl AirDrag {
-    /// Takes `viscosity_pa_s` (default that of air at 20 °C, 1.81e-5 Pa s).
-    pub fn from_params(params: &PartParams) -> Result<Self, SimError> {
-        let mut viscosity = 1.81e-5;
-        for (k, v) in params {
-            match k.as_str() {
-                "viscosity_pa_s" => viscosity = *v,
-                other => {
-                    return Err(SimError::invalid(
-                        format!("effects.air_drag.{other}"),
-                        "unknown parameter (known: viscosity_pa_s)",
-                    ))
-                }
-            }
-        }
-        if !(viscosity >= 0.0 && viscosity.is_finite()) {
-            return Err(SimError::invalid(
-                "effects.air_drag.viscosity_pa_s",
-                "must be >= 0",
-            ));
-        }
-        Ok(AirDrag { viscosity })
+impl Registered for AirDrag {
+    const INFO: EffectInfo = EffectInfo {
+        name: "air_drag",
+        parameters: &[Param {
+            name: "viscosity_pa_s",
+            scope: Scope::Model,
+            bound: Bound::NonNegative,
+            default: Some(1.81e-5),
+            example: 1.8e-5,
+            doc: "dynamic viscosity of the gas (air at 20 °C: 1.81e-5 Pa s)",
+        }],
+    };
+
+    fn new(params: &Values) -> Result<Self, SimError> {
+        Ok(AirDrag {
+            viscosity: params.get("viscosity_pa_s")?,
+        })
     }
 }
 
 impl BodyForce for AirDrag {
     fn name(&self) -> &str {
-        "air_drag"
+        Self::INFO.name
     }
 
     fn apply(&self, _time: f64, p: &mut Particles) {
@@ -54,10 +50,10 @@ impl BodyForce for AirDrag {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::particles::NewParticle;
     use crate::physics::effects;
     use crate::physics::material::{Material, PairCoefficients};
+    use crate::physics::params::PartParams;
     use crate::{SimulationBuilder, Vec3};
 
     #[test]

@@ -1,21 +1,22 @@
-//! The parameters of contact parts: how a part declares them ([`Param`]) and how what
-//! config gives is checked against that declaration ([`resolve`]): unknown names,
-//! values out of their bounds and missing values are refused, each error naming the
-//! field as the user wrote it; defaults are filled in.
+//! The parameters of the model's plug-ins (contact parts and body-force effects): how a
+//! plug-in declares them ([`Param`]) and how what config gives is checked against that
+//! declaration ([`resolve`], [`refuse_unknown`]): unknown names, values out of their
+//! bounds and missing values are refused, each error naming the field as the user wrote
+//! it; defaults are filled in.
 
 use crate::error::SimError;
 
-/// Model-wide parameters of a part as config gives them, by name.
+/// Model-wide parameters of a plug-in as config gives them, by name.
 pub type PartParams = std::collections::BTreeMap<String, f64>;
 
 /// Where a parameter's value comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scope {
-    /// One value for the whole model, from the part's table in config
+    /// One value for the whole model, from the plug-in's table in config
     /// (`normal = { model = "hooke", characteristic_velocity_m_s = 1.0 }`).
     Model,
     /// One value per material pair, from the pair's values (in config `<name>_pp` for
-    /// particle-particle and `<name>_pw` for particle-wall contacts).
+    /// particle-particle and `<name>_pw` for particle-wall contacts): contact parts only.
     Pair,
 }
 
@@ -48,7 +49,7 @@ impl Bound {
     }
 }
 
-/// One parameter of a part.
+/// One parameter of a plug-in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Param {
     /// Its name, with its unit (`characteristic_velocity_m_s`; a ratio has none).
@@ -57,12 +58,13 @@ pub struct Param {
     pub bound: Bound,
     /// Taken when config gives none; `None`: config must give it.
     pub default: Option<f64>,
-    /// A value within the bound, for the tests that build every registered part.
+    /// A value within the bound, for the tests that build every registered plug-in.
     pub example: f64,
     pub doc: &'static str,
 }
 
-/// The checked values of a part's parameters of one scope: every declared one present.
+/// The checked values of a plug-in's parameters of one scope: every declared one
+/// present.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Values {
     values: Vec<(&'static str, f64)>,
@@ -87,7 +89,7 @@ impl Values {
 }
 
 /// Checks the values `given` gives for the parameters of `scope` among `params` (a
-/// value that is not there is `None`), naming each field by `field` and the part by
+/// value that is not there is `None`), naming each field by `field` and the plug-in by
 /// `who` (e.g. "normal 'hooke'"); fills in defaults.
 pub(crate) fn resolve(
     who: &str,
