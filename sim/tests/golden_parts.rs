@@ -184,7 +184,10 @@ fn build(g: &Golden) -> ContactModel {
             .find(|(c, _, _)| c == cat)
             .map(|(_, name, params)| PartChoice {
                 name: name.clone(),
-                params: params.iter().map(|(k, v)| (k.clone(), *v)).collect::<PartParams>(),
+                params: params
+                    .iter()
+                    .map(|(k, v)| (k.clone(), *v))
+                    .collect::<PartParams>(),
             })
     };
     let spec = ModelSpec {
@@ -242,7 +245,11 @@ fn run(g: &Golden) -> Golden {
                 seq.r_j,
                 v(s.vrel),
             );
-            let mut c = [Contact::new(geo, &model.coefficients()[pair as usize], &history)];
+            let mut c = [Contact::new(
+                geo,
+                &model.coefficients()[pair as usize],
+                &history,
+            )];
             model.apply(&ctx, &mut c);
             let c = c[0];
             let a = |x: Vec3| [x.x, x.y, x.z];

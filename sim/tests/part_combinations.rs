@@ -15,7 +15,11 @@ use sim::{SimError, Simulation, Vec3};
 fn every_model() -> Vec<ModelSpec> {
     let options = |c: Category| -> Vec<Option<PartChoice>> {
         std::iter::once(None)
-            .chain(registry::names(c).into_iter().map(|n| Some(example_choice(n))))
+            .chain(
+                registry::names(c)
+                    .into_iter()
+                    .map(|n| Some(example_choice(n))),
+            )
             .collect()
     };
     let mut out = Vec::new();
@@ -45,7 +49,12 @@ fn drop_case(spec: &ModelSpec, short_cuts: bool) -> Result<Simulation, SimError>
     b.model(spec.clone());
     b.time_step(fixed(0.1));
     b.short_cuts(short_cuts);
-    b.particle(sphere(Vec3::new(0.0, 0.0, R), Vec3::zeros(), Vec3::zeros(), g));
+    b.particle(sphere(
+        Vec3::new(0.0, 0.0, R),
+        Vec3::zeros(),
+        Vec3::zeros(),
+        g,
+    ));
     b.particle(sphere(
         Vec3::new(0.3 * R, 0.0, 3.2 * R),
         Vec3::new(0.0, 0.0, -0.2),
@@ -84,7 +93,8 @@ fn every_registered_combination_works_or_is_refused_by_name() {
         let what = describe(&spec);
         match drop_case(&spec, true) {
             Ok(mut sim) => {
-                sim.run_until(0.004).unwrap_or_else(|e| panic!("{what}: {e}"));
+                sim.run_until(0.004)
+                    .unwrap_or_else(|e| panic!("{what}: {e}"));
                 let p = &sim.world().particles;
                 for i in 0..p.len() {
                     let z = p.pos.get(i).z;
@@ -128,7 +138,10 @@ fn every_registered_combination_works_or_is_refused_by_name() {
             .any(|w| w.contains("normal hooke") && w.contains("mindlin_no_slip")),
         "{refused:?}"
     );
-    assert!(built.len() + refused.len() >= 2 * 2 * 2 * 2, "{built:?} {refused:?}");
+    assert!(
+        built.len() + refused.len() >= 2 * 2 * 2 * 2,
+        "{built:?} {refused:?}"
+    );
 }
 
 #[test]

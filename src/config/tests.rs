@@ -104,12 +104,9 @@ fn cohesion_parameters_reach_the_part() {
     );
     let c = from_str(&text, "cohesive", &[]).expect("valid");
     crate::scenario::build(&c).expect("sjkr takes its parameter");
+    // refused when the config is read, not first when the run is built
     let bad = text.replace("energy_density_j_per_m3", "energy_j_per_m3");
-    let c = from_str(&bad, "cohesive", &[]).expect("parses");
-    let e = format!(
-        "{:#}",
-        crate::scenario::build(&c).expect_err("unknown parameter")
-    );
+    let e = err(&bad, &[]);
     assert!(e.contains("contact.cohesion.energy_j_per_m3"), "{e}");
 }
 
@@ -163,4 +160,167 @@ fn stl_trough_is_read_and_errors_name_the_field() {
         crate::scenario::build(&c).expect_err("missing file")
     );
     assert!(e.contains("trough.mesh_stl"), "{e}");
+}
+
+/// A value outside `b`'s bounds.
+fn out_of(b: sim::physics::params::Bound) -> f64 {
+    use sim::physics::params::Bound;
+    match b {
+        Bound::Positive | Bound::NonNegative => -1.0,
+        Bound::UnitInterval => 1.5,
+    }
+}
+
+#[test]
+fn every_registered_part_takes_its_parameters_from_config() {
+    // what docs/ARCHITECTURE.md promises: a new part needs no edit on the host side.
+    // Each part chosen by name through an override, alone in its model but for the
+    // paper's normal part, its model-wide parameters in its category's table and its
+    // per-pair values as <name>_pp and <name>_pw; a value out of bounds is refused
+    // naming the field, which shows that the value reached the part.
+    use sim::physics::contact::{registry, Category, Scope};
+    for e in registry::PARTS {
+        let cat = e.info.category.name();
+        let model: Vec<&sim::physics::params::Param> = e
+            .info
+            .parameters
+            .iter()
+            .filter(|p| p.scope == Scope::Model)
+            .collect();
+        let table = |bad: Option<&str>| {
+            let mut t = format!("contact.{cat}={{ model = \"{}\"", e.info.name);
+            for p in &model {
+                let v = if Some(p.name) == bad {
+                    out_of(p.bound)
+                } else {
+                    p.example
+                };
+                t.push_str(&format!(", {} = {v:e}", p.name));
+            }
+            t + " }"
+        };
+        let mut o: Vec<String> = Category::ALL
+            .iter()
+            .filter(|c| **c != e.info.category && **c != Category::Normal)
+            .map(|c| format!("contact.{}=\"none\"", c.name()))
+            .collect();
+        o.push(table(None));
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Pair) {
+            for class in ["pp", "pw"] {
+                o.push(format!("contact.{}_{class}={:e}", p.name, p.example));
+            }
+        }
+        let c = from_str(PAPER, "paper", &o).unwrap_or_else(|e| panic!("{o:?}: {e:#}"));
+        let sc = crate::scenario::build(&c).expect("builds");
+        assert!(
+            sc.sim.model().part_names().contains(&e.info.name),
+            "{}",
+            e.info.name
+        );
+        for p in &model {
+            let mut bad = o.clone();
+            bad.push(table(Some(p.name)));
+            let msg = err(PAPER, &bad.iter().map(String::as_str).collect::<Vec<_>>());
+            let field = format!("contact.{cat}.{}", p.name);
+            assert!(msg.contains(&field), "{field}: {msg}");
+        }
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Pair) {
+            let mut bad = o.clone();
+            bad.push(format!("contact.{}_pw={:e}", p.name, out_of(p.bound)));
+            let msg = err(PAPER, &bad.iter().map(String::as_str).collect::<Vec<_>>());
+            let field = format!("contact.{}_pw", p.name);
+            assert!(msg.contains(&field), "{field}: {msg}");
+        }
+    }
+}
+
+#[test]
+fn every_registered_effect_takes_its_parameters_from_config() {
+    use sim::physics::effects::EFFECTS;
+    for e in EFFECTS {
+        let mut text = format!("{PAPER}\n[[effects]]\nname = \"{}\"\n", e.info.name);
+        for p in e.info.parameters {
+            text.push_str(&format!("{} = {:e}\n", p.name, p.example));
+        }
+        let c = from_str(&text, "effect", &[]).expect("valid");
+        crate::scenario::build(&c).expect("builds");
+        for p in e.info.parameters {
+            let bad = text.replace(
+                &format!("{} = {:e}", p.name, p.example),
+                &format!("{} = {:e}", p.name, out_of(p.bound)),
+            );
+            let c = from_str(&bad, "effect", &[]).expect("parses");
+            let msg = format!(
+                "{:#}",
+                crate::scenario::build(&c).expect_err("out of bounds")
+            );
+            let field = format!("effects.{}.{}", e.info.name, p.name);
+            assert!(msg.contains(&field), "{field}: {msg}");
+        }
+    }
+}
+
+#[test]
+fn the_pair_values_keep_their_names_in_files_and_overrides() {
+    // the keys studies set (scripts/orthogonal.sh): each reaches its part, and a bad
+    // value is refused naming it
+    let ok = [
+        "contact.restitution_pw=0.5",
+        "contact.restitution_pp=0.7",
+        "contact.friction_pp=0.3",
+        "contact.friction_pw=0",
+        "contact.rolling_friction_pp=0.1",
+        "contact.rolling_friction_pw=1",
+    ];
+    let c = from_str(PAPER, "paper", &ok.map(String::from)).expect("valid");
+    assert_eq!(c.contact.pairs["friction_pw"].as_integer(), Some(0));
+    crate::scenario::build(&c).expect("builds");
+    for (key, bad) in [
+        ("restitution_pw", "1.5"),
+        ("restitution_pp", "0"),
+        ("friction_pw", "-0.1"),
+        ("rolling_friction_pp", "-1"),
+    ] {
+        let e = err(PAPER, &[&format!("contact.{key}={bad}")]);
+        assert!(e.contains(&format!("contact.{key}")), "{key}: {e}");
+    }
+    // a typo, a key without a pair class, a value that is not a number, a missing one
+    let e = err(PAPER, &["contact.restitutoin_pw=0.5"]);
+    assert!(
+        e.contains("contact.restitutoin_pw") && e.contains("restitution"),
+        "{e}"
+    );
+    let e = err(PAPER, &["contact.damping=0.5"]);
+    assert!(e.contains("contact.damping") && e.contains("_pp"), "{e}");
+    let e = err(PAPER, &["contact.friction_pw=\"high\""]);
+    assert!(
+        e.contains("contact.friction_pw") && e.contains("number"),
+        "{e}"
+    );
+    let e = err(&PAPER.replace("friction_pw = 0.8\n", ""), &[]);
+    assert!(
+        e.contains("contact.friction_pw") && e.contains("required"),
+        "{e}"
+    );
+    // a part that cannot work behind the normal part is refused by name
+    let e = err(
+        PAPER,
+        &["contact.normal={ model = \"hooke\", characteristic_velocity_m_s = 0.5 }"],
+    );
+    assert!(e.contains("mindlin_no_slip") && e.contains("hooke"), "{e}");
+}
+
+#[test]
+fn the_effective_config_reads_back_as_written() {
+    // what a run writes as its config.toml (and a resume reads): the same config
+    let text = PAPER.replace(
+        "rolling = \"type_a\"",
+        "rolling = \"type_a\"\ncohesion = { model = \"sjkr\", energy_density_j_per_m3 = 1000.0 }",
+    );
+    for t in [PAPER.to_string(), text] {
+        let c = from_str(&t, "paper", &["contact.friction_pw=1".into()]).expect("valid");
+        let written = toml::to_string(&c).expect("serialises");
+        let back = from_str(&written, "written", &[]).expect("reads back");
+        assert_eq!(back, c);
+    }
 }
