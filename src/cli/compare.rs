@@ -172,7 +172,7 @@ fn steady_velocity(run: &Path) -> Result<Option<f64>> {
     let mut r =
         csv::Reader::from_path(&file).with_context(|| format!("cannot read {}", file.display()))?;
     let (mut t, mut v) = (Vec::new(), Vec::new());
-    for (k, row) in r.deserialize::<crate::runner::Row>().enumerate() {
+    for (k, row) in r.deserialize::<crate::measures::Row>().enumerate() {
         let row = row.with_context(|| format!("{}:{}", file.display(), k + 2))?;
         if row.t_s >= 0.0 {
             t.push(row.t_s);

@@ -12,6 +12,9 @@ pub mod fit;
 pub mod force;
 pub mod heap;
 pub mod rate;
+mod row;
+
+pub use row::Row;
 
 use thiserror::Error;
 

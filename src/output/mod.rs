@@ -11,7 +11,7 @@ pub mod vtk;
 pub mod rerun_rec;
 
 use crate::config::SimConfig;
-use crate::runner::Row;
+use crate::measures::Row;
 use crate::scenario::Scenario;
 use anyhow::Result;
 use snapshots::Snapshots;

@@ -15,7 +15,7 @@
 //! as the VTK files.
 
 use super::vtk::{self, TroughSurface};
-use crate::runner::Row;
+use crate::measures::Row;
 use crate::scenario::Scenario;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};

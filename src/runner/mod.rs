@@ -7,7 +7,8 @@ mod checkpoint;
 mod record;
 mod summary;
 
-pub use record::Row;
+/// A row of the time series (defined in `measures`, which the outputs read it from too).
+pub use crate::measures::Row;
 pub use summary::{thread_parts, Summary, ThreadParts};
 
 use crate::config::SimConfig;

@@ -1,8 +1,8 @@
 //! `summary.json`: the numbers of a run, from its time series (see `crate::measures` for
 //! the rules that pick the linear part of the discharge curve and the steady velocity).
 
-use super::record::Row;
 use crate::config::SimConfig;
+use crate::measures::Row;
 use crate::measures::{conveyance, force, rate};
 use crate::scenario::Scenario;
 use serde::Serialize;
