@@ -1,4 +1,4 @@
-//! Insertion: beads go into a box region at a given rate, in batches, at random
+//! Insertion: particles go into a box region at a given rate, in batches, at random
 //! positions that overlap neither existing particles nor each other (as LIGGGHTS's
 //! `insert/rate/region` does). The random stream is seeded, so a run is repeatable.
 
@@ -213,7 +213,7 @@ mod tests {
     }
 
     #[test]
-    fn region_smaller_than_a_bead_is_refused() {
+    fn region_smaller_than_a_particle_is_refused() {
         let mut s = spec();
         s.region_hi.z = s.region_lo.z + 0.3e-3;
         let err = Inserter::new(s).expect_err("too thin");

@@ -62,10 +62,10 @@ pub(crate) struct Kick<'a> {
     pub inv_inertia: &'a [f64],
 }
 
-/// A half kick of h of every bead of `k`: `kick_one` for each, as loops over all the
-/// beads. The first two are branch-free and vectorise: v += F h/m and omega += T h/I.
-/// The third caps the spin of the beads a resistance acts on as `kick_spin` does. Each
-/// bead gets the same operations in the same order as from `kick_one`, so the same
+/// A half kick of h of every particle of `k`: `kick_one` for each, as loops over all the
+/// particles. The first two are branch-free and vectorise: v += F h/m and omega += T h/I.
+/// The third caps the spin of the particles a resistance acts on as `kick_spin` does. Each
+/// particle gets the same operations in the same order as from `kick_one`, so the same
 /// bits. With `ZERO` each loop also zeroes the force, torque and resistance it has read,
 /// for the next evaluation.
 #[inline(always)]
@@ -76,7 +76,7 @@ pub(crate) fn kick_all<const ZERO: bool>(k: &mut Kick<'_>, h: f64) {
     kick_spins::<ZERO>(&mut s.omega, &mut s.torque, s.spin, &k.inv_inertia[..n], h);
 }
 
-/// The rotational part of a half kick of h for each of `ii.len()` beads: omega += T h/I,
+/// The rotational part of a half kick of h for each of `ii.len()` particles: omega += T h/I,
 /// then the spin capped by the resistance as `kick_spin` does (and with `ZERO` the
 /// torque and resistance zeroed), in one loop that vectorises (the root and the division
 /// taken for every lane, the result kept where a resistance acts).
@@ -105,7 +105,7 @@ pub(crate) fn kick_spins<const ZERO: bool>(
     }
 }
 
-/// u += g (h inv) for each of `inv.len()` beads (and g zeroed with `ZERO`): the
+/// u += g (h inv) for each of `inv.len()` particles (and g zeroed with `ZERO`): the
 /// translational or rotational part of `kick_one`.
 #[inline(always)]
 fn kick3<const ZERO: bool>(u: &mut Vec3sMut<'_>, g: &mut Vec3sMut<'_>, inv: &[f64], h: f64) {
@@ -130,10 +130,10 @@ fn resists(stop: f64) -> bool {
     stop > 0.0 || stop.is_nan()
 }
 
-/// The spin cap of `kick_spin` for one bead with a resistance `stop` > 0. The loops
+/// The spin cap of `kick_spin` for one particle with a resistance `stop` > 0. The loops
 /// calling it are vectorised with it (the root and the division taken for every lane
 /// and the result kept where a resistance acts): measured faster than a scalar loop that
-/// takes them only for the beads in contact, since with rolling friction many are.
+/// takes them only for the particles in contact, since with rolling friction many are.
 #[inline(always)]
 fn cap_spin(w: Vec3, stop: f64) -> Vec3 {
     let s = w.norm();

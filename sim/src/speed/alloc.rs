@@ -1,7 +1,7 @@
 //! A global allocator for programs that run the engine: every allocation of a kilobyte
-//! or more starts on a cache line (64 bytes). The bead arrays then do too, so that
-//! threads owning neighbouring ranges of beads (bounds at multiples of
-//! [`crate::speed::split::LINE_BEADS`]) never write the same line of an array, and a vector
+//! or more starts on a cache line (64 bytes). The particle arrays then do too, so that
+//! threads owning neighbouring ranges of particles (bounds at multiples of
+//! [`crate::speed::split::LINE_PARTICLES`]) never write the same line of an array, and a vector
 //! load of eight values never straddles two lines; the system allocator aligns to 16
 //! bytes only. Measured on the paper's drive (docs/PERFORMANCE.md, round i): 8 % faster
 //! on two threads, 4-5 % on one, the same bits. Small allocations are left as they are.

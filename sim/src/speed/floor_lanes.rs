@@ -1,15 +1,15 @@
-//! The sawtooth floor's query four segments at a time, for the beads near the floor in
+//! The sawtooth floor's query four segments at a time, for the particles near the floor in
 //! one call: each query's candidate segments (from tooth k's gentle face on) are read as
 //! one record per tooth ([`Window`]: four segments' fields side by side), tested in four
 //! lanes without a branch (one AVX2 vector where the CPU has it), and only the hits are
 //! read out. The same tests as [`Sawtooth::hits`], the same operations in the same order
 //! on each segment, so the same hits to the bit (tested against it at every vector
 //! width). A query whose candidates do not fit in four segments (possible only for a
-//! sphere at least a tooth's period wide; the paper's beads are half a period wide) is
+//! sphere at least a tooth's period wide; the paper's particles are half a period wide) is
 //! handed to that loop.
 //!
 //! Why: the loop tests one segment at a time, with branches that depend on where the
-//! bead sits on its tooth; in the paper's fill a second query per bead cost 10-12 % of a
+//! particle sits on its tooth; in the paper's fill a second query per particle cost 10-12 % of a
 //! step, and this takes about 3 % off one (docs/PERFORMANCE.md, round q).
 
 use crate::physics::wall::sawtooth::{Sawtooth, SegmentTest};
@@ -104,15 +104,15 @@ struct Touched {
     dist2: [f64; LANES],
 }
 
-/// The hits of beads `beads` (positions less `disp`: the floor's frame) with the floor,
-/// bead by bead and in increasing feature within a bead (as [`Sawtooth::hits`] gives
-/// them), added to `out` with their bead; on AVX2 where `isa` has it.
+/// The hits of particles `particles` (positions less `disp`: the floor's frame) with the floor,
+/// particle by particle and in increasing feature within a particle (as [`Sawtooth::hits`] gives
+/// them), added to `out` with their particle; on AVX2 where `isa` has it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn floor_hits_widest(
     isa: crate::speed::isa::Isa,
     st: &Sawtooth,
     lanes: &Lanes,
-    beads: &[u32],
+    particles: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
     radius: &[f64],
@@ -123,10 +123,10 @@ pub(crate) fn floor_hits_widest(
     if isa != Isa::Baseline && Isa::Avx2.supported() {
         // SAFETY: the CPU has AVX2, checked just above.
         #[allow(unsafe_code)]
-        return unsafe { floor_hits_avx2(st, lanes, beads, pos, disp, radius, out) };
+        return unsafe { floor_hits_avx2(st, lanes, particles, pos, disp, radius, out) };
     }
     let _ = isa;
-    floor_hits(st, lanes, beads, pos, disp, radius, out, test_window)
+    floor_hits(st, lanes, particles, pos, disp, radius, out, test_window)
 }
 
 /// [`floor_hits`] with the window test in AVX2 vectors; unsafe only because it must not
@@ -137,7 +137,7 @@ pub(crate) fn floor_hits_widest(
 unsafe fn floor_hits_avx2(
     st: &Sawtooth,
     lanes: &Lanes,
-    beads: &[u32],
+    particles: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
     radius: &[f64],
@@ -146,7 +146,7 @@ unsafe fn floor_hits_avx2(
     floor_hits(
         st,
         lanes,
-        beads,
+        particles,
         pos,
         disp,
         radius,
@@ -158,13 +158,13 @@ unsafe fn floor_hits_avx2(
     )
 }
 
-/// The loop over the beads, with `test` for a window.
+/// The loop over the particles, with `test` for a window.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn floor_hits(
     st: &Sawtooth,
     lanes: &Lanes,
-    beads: &[u32],
+    particles: &[u32],
     pos: Vec3sRef<'_>,
     disp: Vec3,
     radius: &[f64],
@@ -174,10 +174,10 @@ fn floor_hits(
     let (height, length, inv_period, widen) = st.query_bounds();
     let wins = &lanes.windows;
     let mut one = Vec::new();
-    for &k in beads {
+    for &k in particles {
         let i = k as usize;
         let (p, r) = (pos.get(i) - disp, radius[i]);
-        // as `Sawtooth::hits`: most beads of a bed are wholly above the tooth tips
+        // as `Sawtooth::hits`: most particles of a bed are wholly above the tooth tips
         if p.z - r >= height || p.x + r <= 0.0 || p.x - r > length {
             continue;
         }
@@ -296,7 +296,14 @@ unsafe fn test_window_avx2(w: &Window, px: f64, pz: f64, r: f64, x_hi: f64) -> T
 
 /// The hits a window's test found, in increasing segment (the first is `s0`).
 #[inline(always)]
-fn push_hits(w: &Window, f: &Touched, s0: usize, r: f64, bead: u32, out: &mut Vec<(u32, WallHit)>) {
+fn push_hits(
+    w: &Window,
+    f: &Touched,
+    s0: usize,
+    r: f64,
+    particle: u32,
+    out: &mut Vec<(u32, WallHit)>,
+) {
     let mut any = f.face | f.vertex;
     while any != 0 {
         let c = any.trailing_zeros() as usize;
@@ -318,7 +325,7 @@ fn push_hits(w: &Window, f: &Touched, s0: usize, r: f64, bead: u32, out: &mut Ve
                 overlap: r - dist,
             }
         };
-        out.push((bead, hit));
+        out.push((particle, hit));
     }
 }
 
@@ -327,7 +334,7 @@ mod tests {
     use super::*;
     use crate::speed::soa::Vec3s;
 
-    /// The loop's hits of each bead, with its index.
+    /// The loop's hits of each particle, with its index.
     fn by_loop(st: &Sawtooth, pos: &Vec3s, radius: &[f64], disp: Vec3) -> Vec<(u32, WallHit)> {
         let mut out = Vec::new();
         let mut one = Vec::new();
@@ -350,7 +357,7 @@ mod tests {
     #[test]
     fn lanes_give_the_loops_hits_to_the_bit_at_every_width() {
         // the paper's teeth and a floor with a flat remainder after its last tooth;
-        // beads from well inside the teeth to above them, past both ends, of radii
+        // particles from well inside the teeth to above them, past both ends, of radii
         // that fit the window and radii that do not (handed to the loop)
         let floors = [
             Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid"),
@@ -373,7 +380,7 @@ mod tests {
                 pos.push(Vec3::new(x, 5e-3 * next(), z));
                 radius.push(r);
             }
-            // a tooth tip and a valley exactly, a NaN bead, and beads at the far end
+            // a tooth tip and a valley exactly, a NaN particle, and particles at the far end
             pos.push(Vec3::new(0.85e-3, 1e-3, 0.3e-3 + 0.2e-3));
             radius.push(0.25e-3);
             pos.push(Vec3::new(1e-3, 1e-3, 0.2e-3));
@@ -389,7 +396,7 @@ mod tests {
             let faces = expect.iter().filter(|(_, h)| h.feature % 2 == 0).count();
             let tips = expect.len() - faces;
             assert!(faces > 2000 && tips > 200, "{faces} faces, {tips} tips");
-            let beads: Vec<u32> = (0..pos.len() as u32).collect();
+            let particles: Vec<u32> = (0..pos.len() as u32).collect();
             for isa in crate::speed::isa::Isa::available() {
                 let mut got = vec![(9, expect[0].1)];
                 got.clear();
@@ -397,7 +404,7 @@ mod tests {
                     isa,
                     st,
                     &Lanes::of(st),
-                    &beads,
+                    &particles,
                     pos.view(),
                     disp,
                     &radius,
@@ -405,8 +412,8 @@ mod tests {
                 );
                 assert!(same_bits(&got, &expect), "{isa:?}");
             }
-            // a subset of the beads gives the subset of the hits
-            let odd: Vec<u32> = beads.iter().copied().filter(|b| b % 2 == 1).collect();
+            // a subset of the particles gives the subset of the hits
+            let odd: Vec<u32> = particles.iter().copied().filter(|b| b % 2 == 1).collect();
             let mut got = Vec::new();
             let isa = crate::speed::isa::Isa::detected();
             floor_hits_widest(

@@ -1,9 +1,9 @@
 //! A fixed pool of threads for the engine's parallel stages. Part c of every stage runs
-//! on thread c (part 0 on the caller), so each thread works on the same beads from stage
+//! on thread c (part 0 on the caller), so each thread works on the same particles from stage
 //! to stage and step to step, and they stay in its core's cache. While a stretch of steps
 //! runs the other threads spin between stages (the pool is "hot"); otherwise they sleep.
 //!
-//! Why not rayon: on the paper's 1500 beads a stage lasts a few to some tens of
+//! Why not rayon: on the paper's 1500 particles a stage lasts a few to some tens of
 //! microseconds. Through `rayon` (a worker spinning on `yield_now`, stealing each stage's
 //! second half) two threads were slower than one in every stage, the perfectly parallel
 //! first kick included (14 µs a step against 9.6), since a stolen job starts late and
@@ -165,7 +165,7 @@ impl Pool {
     /// [`Pool::reset_parts`] (part c is thread c's) and how many times it was split among
     /// the threads; a stage run on one thread adds nothing. What two threads' times say
     /// about the split: equal parts are a balanced stage, and a part that takes nearly
-    /// what one thread takes over all the beads is a thread slowed by what the threads
+    /// what one thread takes over all the particles is a thread slowed by what the threads
     /// share, not by its share of the work.
     pub fn parts(&self) -> Vec<StageParts> {
         let t = self.threads();

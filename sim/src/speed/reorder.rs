@@ -1,7 +1,7 @@
-//! Renumbering the beads in space order, for cache locality. Beads are numbered in
-//! insertion order, which in a poured bed has little to do with where they lie: a bead's
+//! Renumbering the particles in space order, for cache locality. Particles are numbered in
+//! insertion order, which in a poured bed has little to do with where they lie: a particle's
 //! neighbours then sit anywhere in the arrays and every pair touches two far-apart cache
-//! lines. At each neighbour-list rebuild the beads are renumbered by the grid cell they
+//! lines. At each neighbour-list rebuild the particles are renumbered by the grid cell they
 //! are in (x slowest, then y, then z; by old number within a cell), so that neighbours are
 //! near in memory and the pair list walks the arrays almost in order.
 //!
@@ -14,7 +14,7 @@ use crate::speed::soa::Vec3s;
 use crate::stages::cell_grid::Grid;
 use crate::Vec3;
 
-/// Fills `order` with the old index of each new position: beads sorted by the cell of
+/// Fills `order` with the old index of each new position: particles sorted by the cell of
 /// side `cell` they are in. Returns whether that is not already the present order.
 pub fn spatial_order(pos: &Vec3s, cell: f64, order: &mut Vec<u32>, scratch: &mut Vec<u32>) -> bool {
     order.clear();
@@ -77,7 +77,7 @@ mod tests {
         assert_eq!(order, vec![2, 3, 1, 4, 0]);
         inverse(&order, &mut map);
         assert_eq!(map, vec![4, 2, 0, 1, 3]);
-        // sorted beads give the identity, and say so
+        // sorted particles give the identity, and say so
         let sorted: Vec<Vec3> = order.iter().map(|&o| pos[o as usize]).collect();
         assert!(!spatial_order(
             &Vec3s::from(&sorted[..]),
@@ -89,7 +89,7 @@ mod tests {
     }
 
     #[test]
-    fn far_flung_beads_get_a_bounded_grid() {
+    fn far_flung_particles_get_a_bounded_grid() {
         let pos = [
             Vec3::zeros(),
             Vec3::new(1e6, 1e6, 1e6),

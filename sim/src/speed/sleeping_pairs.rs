@@ -1,13 +1,13 @@
 //! Which listed pairs the pair stage may skip: a pair found apart by a gap g cannot
-//! touch before its two beads have moved g between them, and no bead moves faster than
-//! the fastest one. [`PairWake`] sums, step by step, a bound on how far any one bead can
+//! touch before its two particles have moved g between them, and no particle moves faster than
+//! the fastest one. [`PairWake`] sums, step by step, a bound on how far any one particle can
 //! have moved since the list was made (its *travel*); a pair tested at travel T and found
 //! apart by g sleeps while the travel stays below T + g/2, less margins for rounding.
 //!
 //! A sleeping pair is one that provably does not touch, and every awake pair gets the
 //! pair stage's own test, so the contacts found, their order and every result are the
 //! same bits as testing every listed pair each step; only the work changes. In a paper
-//! run the bed's fastest bead moves about half a micrometre a step and most listed pairs
+//! run the bed's fastest particle moves about half a micrometre a step and most listed pairs
 //! are tens of micrometres apart, so each is tested every few tens of steps instead of
 //! each step (docs/PERFORMANCE.md, round n).
 
@@ -24,7 +24,7 @@ const ABS: f64 = 1e-12;
 /// list changes.
 #[derive(Debug, Clone, Default)]
 pub struct PairWake {
-    /// Bound on how far any one bead has moved since the last reset (m).
+    /// Bound on how far any one particle has moved since the last reset (m).
     pub travel: f64,
     /// Per listed pair, the travel from which it must be tested again (0: now).
     pub wake: Vec<f64>,
@@ -34,7 +34,7 @@ pub struct PairWake {
 
 impl PairWake {
     /// Every one of `pairs` listed pairs awake, the travel at zero. The rounding slack
-    /// is sized for coordinates up to the largest now plus `skin` and a metre (beads
+    /// is sized for coordinates up to the largest now plus `skin` and a metre (particles
     /// stay within half a skin of the list's positions until it is made again).
     pub fn reset(&mut self, pairs: usize, pos: Vec3sRef<'_>, skin: f64) {
         self.travel = 0.0;
@@ -63,7 +63,7 @@ impl PairWake {
         self.wake.len() == pairs
     }
 
-    /// Adds one step's drift: no bead moved more than `fastest` (its largest
+    /// Adds one step's drift: no particle moved more than `fastest` (its largest
     /// |vx| + |vy| + |vz|, a bound on |v|) times `dt`. A NaN makes the travel NaN, and
     /// then every pair is awake until the next reset.
     pub fn advance(&mut self, fastest: f64, dt: f64) {
@@ -80,7 +80,7 @@ pub fn awake(travel: f64, wake: f64) -> bool {
 }
 
 /// The wake-up travel of a pair found at distance `dist` with radii summing to `rs`,
-/// at `travel`: each bead may move half the gap before the pair must be tested again.
+/// at `travel`: each particle may move half the gap before the pair must be tested again.
 #[inline(always)]
 pub fn wake_at(travel: f64, dist: f64, rs: f64) -> f64 {
     travel + 0.5 * (dist - rs) * (1.0 - REL) - (REL * rs + ABS)
@@ -92,7 +92,7 @@ mod tests {
     use crate::speed::soa::Vec3s;
     use crate::Vec3;
 
-    /// Two beads closing head on at the fastest speed the bound allows never touch
+    /// Two particles closing head on at the fastest speed the bound allows never touch
     /// while the pair sleeps: the first step on which they touch finds it awake.
     #[test]
     fn a_sleeping_pair_never_touches() {
@@ -106,7 +106,7 @@ mod tests {
         for ((gap, speed), dir) in cases.into_iter().flat_map(|c| dirs.map(|d| (c, d))) {
             let mut a = Vec3::new(0.1, -0.02, 0.05);
             let mut b = a + dir * (2.0 * r + gap);
-            // the beads' velocities: each along the line, |v|_1 = speed
+            // the particles' velocities: each along the line, |v|_1 = speed
             let v = dir * (speed / (dir.x.abs() + dir.y.abs() + dir.z.abs()));
             let mut pos = Vec3s::new();
             pos.push(a);

@@ -1,7 +1,7 @@
-//! Per-bead vectors stored by component: x, y and z each in an array of its own. Loops
-//! over beads (the kicks, the drift) then load a whole register of one component per
+//! Per-particle vectors stored by component: x, y and z each in an array of its own. Loops
+//! over particles (the kicks, the drift) then load a whole register of one component per
 //! instruction and vectorise without shuffling components apart first; loops that look
-//! at one bead at a time read its vector with [`Vec3s::get`]. Serialised as a sequence
+//! at one particle at a time read its vector with [`Vec3s::get`]. Serialised as a sequence
 //! of vectors, the same bytes as a `Vec<Vec3>`, so checkpoints do not change.
 
 use crate::Vec3;

@@ -1,22 +1,22 @@
-//! How the beads and the pair list are shared among the threads of a step: contiguous
-//! ranges of beads, one per thread, with bounds on cache lines that follow the threads'
+//! How the particles and the pair list are shared among the threads of a step: contiguous
+//! ranges of particles, one per thread, with bounds on cache lines that follow the threads'
 //! measured times, and each thread's own and foreign pairs.
 
 use crate::stages::contact_history::History;
 
-/// How the beads and the pair list are shared among threads, each owning a contiguous
-/// range of beads (chunk c: beads `bounds[c]..bounds[c + 1]`). The list is sorted by
+/// How the particles and the pair list are shared among threads, each owning a contiguous
+/// range of particles (chunk c: particles `bounds[c]..bounds[c + 1]`). The list is sorted by
 /// (i, j) with i < j, so the pairs whose i is in chunk c are one stretch of it: chunk c's
 /// own pairs, whose history it keeps. A pair whose j lies in a later chunk is computed
 /// there too (a foreign pair of that chunk), from a copy of its history taken before the
-/// stage, so that each thread adds outputs to its own beads only and no thread reads a
-/// slot another writes. A bead's foreign pairs are listed under earlier beads than its
-/// own, so each bead still sums its pairs in list order: the same bits as one thread,
+/// stage, so that each thread adds outputs to its own particles only and no thread reads a
+/// slot another writes. A particle's foreign pairs are listed under earlier particles than its
+/// own, so each particle still sums its pairs in list order: the same bits as one thread,
 /// wherever the bounds lie. A cross pair is computed twice; in exchange no output goes
-/// through memory to be gathered back per bead.
+/// through memory to be gathered back per particle.
 #[derive(Debug, Default)]
 pub struct Split {
-    /// Beads it is planned for.
+    /// Particles it is planned for.
     pub(crate) n: usize,
     pub(crate) bounds: Vec<usize>,
     /// Chunk c's own pairs: `seg[c]..seg[c + 1]`.
@@ -36,12 +36,12 @@ impl Split {
         self.made = false;
     }
 
-    /// Where chunk c's beads start (`bounds[c]`) and the last ends.
+    /// Where chunk c's particles start (`bounds[c]`) and the last ends.
     pub fn bounds(&self) -> &[usize] {
         &self.bounds
     }
 
-    /// Sets the bounds for `n` beads in `chunks` chunks: even ones when those change;
+    /// Sets the bounds for `n` particles in `chunks` chunks: even ones when those change;
     /// otherwise, with `busy` (per parallel stage, the time each chunk took in it
     /// lately), moved towards the least time (see [`balanced`]). Results do not depend
     /// on the bounds, only the balance between the threads does.
@@ -110,24 +110,24 @@ impl Split {
     }
 }
 
-/// Beads per cache line of a bead array: bounds between threads are kept at multiples of
+/// Particles per cache line of a particle array: bounds between threads are kept at multiples of
 /// it, so that with the arrays on lines (see [`crate::speed::alloc`]) no two threads write the
 /// same line.
-pub const LINE_BEADS: usize = 8;
+pub const LINE_PARTICLES: usize = 8;
 
-/// `b` moved to the nearest multiple of [`LINE_BEADS`] (or `n`, the end).
+/// `b` moved to the nearest multiple of [`LINE_PARTICLES`] (or `n`, the end).
 fn on_line(b: usize, n: usize) -> usize {
     if b >= n {
         n
     } else {
-        ((b + LINE_BEADS / 2) / LINE_BEADS * LINE_BEADS).min(n)
+        ((b + LINE_PARTICLES / 2) / LINE_PARTICLES * LINE_PARTICLES).min(n)
     }
 }
 
 /// New bounds from the time each chunk took in each stage (`busy[s][c]`, for the
 /// present `bounds`): a thread waits for the others at the end of every stage, so a step
 /// takes the sum over the stages of the slowest chunk's time, and that is what the
-/// bounds are chosen to make least, taking the time per bead as even within each chunk
+/// bounds are chosen to make least, taking the time per particle as even within each chunk
 /// and stage. Searched bound by bound on lines ([`on_line`]), twice over; taken only if
 /// it gains at least [`MIN_GAIN`], so that noise in the times does not make the bounds
 /// wander. Stages with fewer chunks than `bounds` (or none timed) leave it as it is.
@@ -142,7 +142,7 @@ pub fn balanced(bounds: &[usize], busy: &[Vec<f64>]) -> Vec<usize> {
     if stages.is_empty() || count < 2 || stages.iter().all(|t| t.iter().sum::<f64>() <= 0.0) {
         return bounds.to_vec();
     }
-    // time of stage s from bead 0 up to bead x, the time per bead even within a chunk
+    // time of stage s from particle 0 up to particle x, the time per particle even within a chunk
     let upto = |s: &[f64], x: usize| -> f64 {
         let mut t = 0.0;
         for c in 0..count {
@@ -181,13 +181,13 @@ pub fn balanced(bounds: &[usize], busy: &[Vec<f64>]) -> Vec<usize> {
                 if t < pick.0 {
                     pick = (t, x);
                 }
-                x += LINE_BEADS;
+                x += LINE_PARTICLES;
             }
             best[m] = pick.1;
         }
     }
     let out = best;
-    // a move costs the threads their caches' hold on the beads that change hands, and
+    // a move costs the threads their caches' hold on the particles that change hands, and
     // the times are noisy: move only for a gain worth it
     if step_time(&out) > (1.0 - MIN_GAIN) * step_time(bounds) {
         return bounds.to_vec();
@@ -216,7 +216,7 @@ mod tests {
         let mut s = Split::default();
         s.plan(48, 3, None);
         s.update(&pairs);
-        // 48 beads in three: 0-15, 16-31, 32-47
+        // 48 particles in three: 0-15, 16-31, 32-47
         assert_eq!(s.bounds(), [0, 16, 32, 48]);
         assert_eq!(s.seg, [0, 3, 6, 7]);
         assert_eq!(s.foreign, [vec![], vec![1], vec![2, 4, 5]]);
@@ -237,7 +237,7 @@ mod tests {
         assert_eq!(s.bounds(), [0, 8, 16, 48]);
         assert_eq!(s.seg, [0, 3, 3, 7]);
         assert_eq!(s.foreign, [vec![], vec![], vec![1, 2]]);
-        // another bead count: even again
+        // another particle count: even again
         s.plan(40, 3, Some(&[vec![9.0, 1.0, 1.0]]));
         assert_eq!(s.bounds(), [0, 16, 24, 40]);
         s.plan(48, 1, Some(&[vec![3.0]]));
@@ -255,7 +255,7 @@ mod tests {
         assert_eq!(balanced(&[0, 50, 100], &[vec![3.0, 1.0]]), [0, 32, 100]);
         // a gain under MIN_GAIN: kept
         assert_eq!(balanced(&[0, 48, 100], &[vec![1.01, 1.0]]), [0, 48, 100]);
-        // two stages: per bead the same in one, all in chunk 1 in the other; the
+        // two stages: per particle the same in one, all in chunk 1 in the other; the
         // least sum of the slower chunks' times is at 72
         let two = [vec![1.0, 1.0], vec![0.0, 2.0]];
         assert_eq!(balanced(&[0, 48, 96], &two), [0, 72, 96]);

@@ -1,12 +1,12 @@
-//! The cell grid by which the beads are renumbered ([`crate::speed::reorder`]) and the
+//! The cell grid by which the particles are renumbered ([`crate::speed::reorder`]) and the
 //! neighbour list is built ([`crate::stages::neighbor_list`]): cells of a given side from the lowest
-//! corner of the beads, numbered x slowest, then y, then z. The two share it so that
-//! beads just renumbered are in the build's cell order, which its faster path needs.
+//! corner of the particles, numbered x slowest, then y, then z. The two share it so that
+//! particles just renumbered are in the build's cell order, which its faster path needs.
 
 use crate::speed::soa::Vec3s;
 use crate::Vec3;
 
-/// Cells beyond this count make the grid coarser (beads flung far apart), so that a
+/// Cells beyond this count make the grid coarser (particles flung far apart), so that a
 /// grid never asks for a huge table.
 const MAX_CELLS: f64 = 8e6;
 
@@ -18,7 +18,7 @@ pub(crate) struct Grid {
 
 impl Grid {
     /// The grid of cells of side `cell` (doubled until there are at most
-    /// [`MAX_CELLS`]) over the beads at `pos`.
+    /// [`MAX_CELLS`]) over the particles at `pos`.
     pub fn new(pos: &Vec3s, cell: f64) -> Self {
         let mut lo = Vec3::repeat(f64::INFINITY);
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);

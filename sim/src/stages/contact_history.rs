@@ -105,8 +105,8 @@ pub fn renumber_pairs(
     hist.touching.resize(pairs.len(), true);
 }
 
-/// Identity of a wall contact. Ordered by wall, then particle, then feature: the bead
-/// pass goes wall by wall, so each wall's contacts are one run of the history.
+/// Identity of a wall contact. Ordered by wall, then particle, then feature: the wall
+/// contacts stage goes wall by wall, so each wall's contacts are one run of the history.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct WallKey {
     pub particle: u32,

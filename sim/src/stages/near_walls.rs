@@ -106,12 +106,12 @@ fn body_allowance(skin: f64) -> f64 {
     0.5 * skin
 }
 
-/// Makes each bead's set of walls it may touch before the sets are made again: those
+/// Makes each particle's set of walls it may touch before the sets are made again: those
 /// whose clearance is within r + `margin`. The sets are made at every neighbour-list
 /// build and whenever a body has moved more than [`body_allowance`] since the last time;
-/// between two makings a bead moves at most one skin (half a skin from the list's
+/// between two makings a particle moves at most one skin (half a skin from the list's
 /// reference positions either way) and a body at most the allowance, so `margin` =
-/// skin + allowance can never skip a wall a bead touches. Skipping walls that cannot be
+/// skin + allowance can never skip a wall a particle touches. Skipping walls that cannot be
 /// touched changes no result.
 fn near_walls(
     pos: &Vec3s,
@@ -135,18 +135,18 @@ fn near_walls(
     }));
 }
 
-/// Per wall, the beads that may touch it, in increasing index: below wall 32 those
-/// whose set of near walls has it, from 32 on (no bit in the sets) every bead; none for
+/// Per wall, the particles that may touch it, in increasing index: below wall 32 those
+/// whose set of near walls has it, from 32 on (no bit in the sets) every particle; none for
 /// the walls of `skip` (bit w: wall w).
 fn by_wall(near: &[u32], walls: usize, skip: u32, out: &mut Vec<Vec<u32>>) {
     out.resize_with(walls, Vec::new);
-    for (w, beads) in out.iter_mut().enumerate() {
-        beads.clear();
+    for (w, particles) in out.iter_mut().enumerate() {
+        particles.clear();
         let bit = if w < 32 { 1u32 << w } else { 0 };
         if skip & bit != 0 {
             continue;
         }
-        beads.extend(
+        particles.extend(
             (0u32..)
                 .zip(near)
                 .filter(|&(_, &m)| bit == 0 || m & bit != 0)
@@ -161,14 +161,14 @@ mod tests {
 
     #[test]
     fn by_wall_lists_each_wall_s_particles_and_skips_listed_walls() {
-        // bead 0 near walls 0 and 2, bead 1 none, bead 2 wall 2, bead 3 walls 0 and 1
+        // particle 0 near walls 0 and 2, particle 1 none, particle 2 wall 2, particle 3 walls 0 and 1
         let near = [0b101, 0, 0b100, 0b011];
         let mut by = vec![vec![9]; 7];
         by_wall(&near, 3, 0, &mut by);
         assert_eq!(by, vec![vec![0, 3], vec![3], vec![0, 2]]);
         by_wall(&near, 3, 0b001, &mut by);
         assert_eq!(by, vec![vec![], vec![3], vec![0, 2]]);
-        // walls from 32 on have no bit in the sets: every bead looks at them
+        // walls from 32 on have no bit in the sets: every particle looks at them
         by_wall(&near, 40, 0, &mut by);
         assert_eq!(by.len(), 40);
         assert!(by[5].is_empty());

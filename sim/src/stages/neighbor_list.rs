@@ -96,7 +96,7 @@ impl NeighborList {
             self.cell_start[k + 1] += self.cell_start[k];
         }
         if in_order {
-            // beads numbered in cell order (as `crate::speed::reorder` leaves them): every j > i
+            // particles numbered in cell order (as `crate::speed::reorder` leaves them): every j > i
             // lies in i's cell or a later one
             self.forward(&grid, pos, radius);
         } else {
@@ -104,18 +104,18 @@ impl NeighborList {
         }
     }
 
-    /// The pairs of beads numbered in cell order: per bead, the beads after it in its
+    /// The pairs of particles numbered in cell order: per particle, the particles after it in its
     /// cell and in the 13 neighbour cells that come later in the order. Those are five
-    /// runs of consecutive numbers, in increasing order, so each bead's row comes out
-    /// sorted, and each run is tested without a branch (a bead kept or not moves only
-    /// the end of the row), where testing every neighbour cell's beads against `j > i`
+    /// runs of consecutive numbers, in increasing order, so each particle's row comes out
+    /// sorted, and each run is tested without a branch (a particle kept or not moves only
+    /// the end of the row), where testing every neighbour cell's particles against `j > i`
     /// mispredicted about half of the tests.
     fn forward(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
         let n = radius.len().min(pos.len());
         let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
         let [d0, d1, d2] = grid.dims;
         let start = &self.cell_start;
-        // the beads of cells (x, y, z - 1..=z + 1), clipped to the grid: one run
+        // the particles of cells (x, y, z - 1..=z + 1), clipped to the grid: one run
         let column = |x: usize, y: usize, z: usize| {
             let (z0, z1) = (z.saturating_sub(1), (z + 1).min(d2 - 1));
             (
@@ -166,7 +166,7 @@ impl NeighborList {
         }
     }
 
-    /// The pairs when beads are not in cell order: per bead, every bead after it in the
+    /// The pairs when particles are not in cell order: per particle, every particle after it in the
     /// 27 cells around it, each row sorted.
     fn all_cells(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
         let n = pos.len();
@@ -266,8 +266,8 @@ mod tests {
     }
 
     #[test]
-    fn beads_in_cell_order_give_the_same_pairs_through_the_later_cells_only() {
-        // a dense jittered box, some beads on the grid's faces and corners, radii varied;
+    fn particles_in_cell_order_give_the_same_pairs_through_the_later_cells_only() {
+        // a dense jittered box, some particles on the grid's faces and corners, radii varied;
         // renumbered as the simulation does before each build
         let mut next = crate::testing::uniform(99);
         let skin = 0.1e-3;
@@ -295,7 +295,7 @@ mod tests {
         let expect = brute(&pos, &radius, skin);
         assert!(expect.len() > 5000, "{}", expect.len());
         assert_eq!(nl.pairs, expect);
-        // the same beads out of cell order take the other path, to the same pairs
+        // the same particles out of cell order take the other path, to the same pairs
         let swap: Vec<u32> = (0..pos.len() as u32).rev().collect();
         let (rpos, rrad) = (
             pos.permuted(&swap),

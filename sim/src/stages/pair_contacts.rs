@@ -1,9 +1,9 @@
 //! The pair-contact stage: over the Verlet list, find the touching pairs, run the
 //! contact kernel on each, keep its history in the pair's slot and add its output to the
-//! two beads' sums.
+//! two particles' sums.
 //!
-//! Threads each own a contiguous range of beads ([`Split`]) and add outputs only to
-//! their own beads, each bead's over its pairs in list order, as one thread does: results
+//! Threads each own a contiguous range of particles ([`Split`]) and add outputs only to
+//! their own particles, each particle's over its pairs in list order, as one thread does: results
 //! are the same bits for any thread count (no float atomics, no order that depends on
 //! timing).
 
@@ -227,7 +227,7 @@ fn pair_contacts<K: Kernel>(
 }
 
 /// Runs the kernel over a full (or last) block of pairs listed from `first` on, keeps
-/// their history and adds their outputs to the sums of beads `lo..lo + sums.spin.len()`
+/// their history and adds their outputs to the sums of particles `lo..lo + sums.spin.len()`
 /// (i is always one of them; j where it is).
 #[inline(always)]
 fn flush<K: Kernel>(
@@ -263,7 +263,7 @@ fn flush<K: Kernel>(
 
 /// A chunk's foreign pairs (`ks`; `prev`: the history of those that touched last step,
 /// by place in `ks`): those that touch get the kernel, and the j side of the output is
-/// added to the chunk's beads (from `lo`); the history is kept by the chunk that owns the
+/// added to the chunk's particles (from `lo`); the history is kept by the chunk that owns the
 /// pair.
 fn foreign_pairs<K: Kernel>(
     kernel: &K,
@@ -275,7 +275,7 @@ fn foreign_pairs<K: Kernel>(
     block: &mut Block,
 ) {
     let params = inp.coefficients;
-    let beads = Beads::of(inp);
+    let particles = PairArrays::of(inp);
     block.len = 0;
     let run = |b: &mut Block, s: &mut Sums<'_>| {
         kernel.run(&inp.ctx, b);
@@ -292,7 +292,7 @@ fn foreign_pairs<K: Kernel>(
     let mut p = 0usize;
     for (m, &k) in (0u32..).zip(ks) {
         let [i, j] = inp.pairs[k as usize];
-        if let Some(g) = touching_pair(&beads, inp.materials, i, j) {
+        if let Some(g) = touching_pair(&particles, inp.materials, i, j) {
             while p < prev.len() && prev[p].0 < m {
                 p += 1;
             }
@@ -309,10 +309,10 @@ fn foreign_pairs<K: Kernel>(
     run(block, s);
 }
 
-/// The per-bead arrays the pair loops read, each cut to the bead count, so that each
+/// The per-particle arrays the pair loops read, each cut to the particle count, so that each
 /// index is checked once.
 #[derive(Clone, Copy)]
-struct Beads<'a> {
+struct PairArrays<'a> {
     pos: Vec3sRef<'a>,
     vel: Vec3sRef<'a>,
     omega: Vec3sRef<'a>,
@@ -321,11 +321,11 @@ struct Beads<'a> {
     material: &'a [MaterialId],
 }
 
-impl<'a> Beads<'a> {
+impl<'a> PairArrays<'a> {
     #[inline(always)]
     fn of(inp: &PairInputs<'a>) -> Self {
         let (r, nb) = (&inp.read, inp.read.radius.len());
-        Beads {
+        PairArrays {
             pos: r.pos.cut(nb),
             vel: inp.vel.cut(nb),
             omega: inp.omega.cut(nb),
@@ -338,7 +338,12 @@ impl<'a> Beads<'a> {
 
 /// The contact geometry of pair (i, j) if it touches.
 #[inline(always)]
-fn touching_pair(b: &Beads<'_>, materials: &MaterialTable, i: u32, j: u32) -> Option<Geometry> {
+fn touching_pair(
+    b: &PairArrays<'_>,
+    materials: &MaterialTable,
+    i: u32,
+    j: u32,
+) -> Option<Geometry> {
     let (iu, ju) = (i as usize, j as usize);
     let d = b.pos.get(ju) - b.pos.get(iu);
     let (ri, rj) = (b.radius[iu], b.radius[ju]);
@@ -402,14 +407,14 @@ fn awake_flags(touching: &[bool], wake: &[f64], travel: f64, out: &mut [u64; SCA
 
 /// The wake-up travel of pair (i, j), tested at `travel` and found apart.
 #[inline(always)]
-fn wake_of(b: &Beads<'_>, i: u32, j: u32, travel: f64) -> f64 {
+fn wake_of(b: &PairArrays<'_>, i: u32, j: u32, travel: f64) -> f64 {
     let (iu, ju) = (i as usize, j as usize);
     let d = b.pos.get(ju) - b.pos.get(iu);
     sleeping_pairs::wake_at(travel, d.norm(), b.radius[iu] + b.radius[ju])
 }
 
-/// Pairs `first..first + data.len()` of the list, whose i are beads of the chunk that
-/// starts at bead `lo` (with `sums`).
+/// Pairs `first..first + data.len()` of the list, whose i are particles of the chunk that
+/// starts at particle `lo` (with `sums`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_chunk<K: Kernel>(
@@ -422,8 +427,8 @@ fn pair_chunk<K: Kernel>(
     lo: usize,
     block: &mut Block,
 ) -> Worst {
-    let beads = Beads::of(inp);
-    let id = &inp.read.id[..beads.radius.len()];
+    let particles = PairArrays::of(inp);
+    let id = &inp.read.id[..particles.radius.len()];
     let params = inp.coefficients;
     let mut worst = Worst::default();
     let pairs = &inp.pairs[first..first + data.len()];
@@ -448,7 +453,7 @@ fn pair_chunk<K: Kernel>(
                 let k = base + 64 * w + word.trailing_zeros() as usize;
                 word &= word - 1;
                 let [i, j] = pairs[k];
-                if let Some(g) = touching_pair(&beads, inp.materials, i, j) {
+                if let Some(g) = touching_pair(&particles, inp.materials, i, j) {
                     block.push((first + k) as u32, &g, &params[g.pair as usize], &data[k]);
                     touching[k] = true;
                     worst.see(g.overlap, g.r_i.min(g.r_j), id[i as usize]);
@@ -460,7 +465,7 @@ fn pair_chunk<K: Kernel>(
                         data[k] = [0.0; MAX_HISTORY];
                         touching[k] = false;
                     }
-                    wake[k] = wake_of(&beads, i, j, travel);
+                    wake[k] = wake_of(&particles, i, j, travel);
                 }
             }
         }

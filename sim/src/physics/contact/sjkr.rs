@@ -1,7 +1,7 @@
 //! Simplified JKR cohesion (as LIGGGHTS's `cohesion sjkr`): an attractive normal force
 //! k_c A over the Hertz contact area A = pi R* delta, with k_c the cohesion energy density
-//! (J/m^3). Not part of the seed paper's dry-bead model; it is here as the first
-//! cohesion plug-in (e.g. for moist beads or regolith fines).
+//! (J/m^3). Not part of the seed paper's dry-particle model; it is here as the first
+//! cohesion plug-in (e.g. for moist particles or regolith fines).
 
 use super::{
     Bound, Category, Contact, ContactPart, Param, PartContext, PartInfo, Quantity, Registered,

@@ -1,5 +1,5 @@
-//! Stokes drag of the surrounding gas on each bead, F = -3 pi mu d (v - v_gas): the first
-//! plug-in effect. In air (mu = 1.8e-5 Pa s) a 0.5 mm glass bead feels 8.5e-8 N at
+//! Stokes drag of the surrounding gas on each particle, F = -3 pi mu d (v - v_gas): the first
+//! plug-in effect. In air (mu = 1.8e-5 Pa s) a 0.5 mm glass particle feels 8.5e-8 N at
 //! 1 m/s, about 5 % of its weight; on the Moon, in vacuum, it is absent.
 
 use super::{EffectInfo, Registered};
@@ -57,8 +57,8 @@ mod tests {
     use crate::{SimulationBuilder, Vec3};
 
     #[test]
-    fn falling_bead_reaches_stokes_terminal_velocity() {
-        // A bead in a very viscous gas reaches v_t = m g / (3 pi mu d) quickly:
+    fn falling_particle_reaches_stokes_terminal_velocity() {
+        // A particle in a very viscous gas reaches v_t = m g / (3 pi mu d) quickly:
         // r = 0.25 mm, rho 2468, mu 0.05 Pa s -> v_t = 6.7e-3 m/s. Tolerance 0.5 %.
         let mut b = SimulationBuilder::new();
         let g = b.material(Material::from_shear_modulus(2468.0, 5e7, 0.23));

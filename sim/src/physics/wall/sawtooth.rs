@@ -223,7 +223,7 @@ impl Sawtooth {
     /// below produces hits already in increasing id.
     #[inline(always)]
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
-        // Most beads of a bed are wholly above the tooth tips: nothing to look at.
+        // Most particles of a bed are wholly above the tooth tips: nothing to look at.
         if p.z - r >= self.height || p.x + r <= 0.0 || p.x - r > self.length {
             return;
         }

@@ -1,5 +1,5 @@
 //! This step's test of the listed segments ([`Hits::test`]), branch-free and vectorised,
-//! and what the bead pass reads of it ([`Hits::iter`]).
+//! and what the wall contacts stage reads of it ([`Hits::iter`]).
 
 use super::SawList;
 use crate::physics::wall::WallHit;
@@ -25,7 +25,7 @@ pub struct Hits {
 }
 
 impl Hits {
-    /// Runs the test on entries `range` of `list` for this step's bead positions and
+    /// Runs the test on entries `range` of `list` for this step's particle positions and
     /// the body displacements `bodies`.
     pub fn test(
         &mut self,
@@ -86,8 +86,8 @@ impl Hits {
         self.hits = count;
     }
 
-    /// The hits of the last test as (bead, hit), in list order: by bead, and each
-    /// bead's in increasing feature id, as [`Sawtooth::hits`] gives them for the bead's
+    /// The hits of the last test as (particle, hit), in list order: by particle, and each
+    /// particle's in increasing feature id, as [`Sawtooth::hits`] gives them for the particle's
     /// radius in `radius`. An iterator rather than a callback, so that the caller's
     /// loop body (a wall contact's whole work) is its own code, not a closure too big
     /// to be inlined here.
@@ -99,10 +99,10 @@ impl Hits {
         list: &'a SawList,
         radius: &'a [f64],
     ) -> impl Iterator<Item = (usize, WallHit)> + 'a {
-        let (hit, beads) = (&self.hit[..self.hits], &list.bead[self.first..]);
+        let (hit, particles) = (&self.hit[..self.hits], &list.particle[self.first..]);
         hit.iter().map(move |&q| {
             let q = q as usize;
-            let i = beads[q] as usize;
+            let i = particles[q] as usize;
             let s = list.seg[self.first + q];
             let h = if self.kind[q] == 1.0 {
                 WallHit {
@@ -125,7 +125,7 @@ impl Hits {
 
 /// A range of a list's entries, each field cut to one length.
 struct Segs<'a> {
-    bead: &'a [u32],
+    particle: &'a [u32],
     tooth: &'a [f64],
     x0: &'a [f64],
     z0: &'a [f64],
@@ -142,7 +142,7 @@ struct Segs<'a> {
 impl<'a> Segs<'a> {
     fn of(l: &'a SawList, r: std::ops::Range<usize>) -> Self {
         Segs {
-            bead: &l.bead[r.clone()],
+            particle: &l.particle[r.clone()],
             tooth: &l.tooth[r.clone()],
             x0: &l.x0[r.clone()],
             z0: &l.z0[r.clone()],
@@ -158,7 +158,7 @@ impl<'a> Segs<'a> {
     }
 }
 
-/// The beads and the wall's place this step.
+/// The particles and the wall's place this step.
 struct Query<'a> {
     px: &'a [f64],
     pz: &'a [f64],
@@ -196,21 +196,21 @@ fn test_all(
     b: &mut [f64],
     c: &mut [f64],
 ) {
-    let n = s.bead.len();
+    let n = s.particle.len();
     let nb = q.px.len().min(q.pz.len()).min(q.radius.len());
     let Some(last) = nb.checked_sub(1) else {
         return;
     };
     let (px, pz, radius) = (&q.px[..nb], &q.pz[..nb], &q.radius[..nb]);
     let (height, length, inv_period, widen) = q.bounds;
-    let (bead, tooth, x0, z0) = (&s.bead[..n], &s.tooth[..n], &s.x0[..n], &s.z0[..n]);
+    let (particle, tooth, x0, z0) = (&s.particle[..n], &s.tooth[..n], &s.x0[..n], &s.z0[..n]);
     let (dx, dz, len) = (&s.dx[..n], &s.dz[..n], &s.len[..n]);
     let (vx, vz, convex) = (&s.vx[..n], &s.vz[..n], &s.convex[..n]);
     let (next_dx, next_dz) = (&s.next_dx[..n], &s.next_dz[..n]);
     let (kind, a, b, c) = (&mut kind[..n], &mut a[..n], &mut b[..n], &mut c[..n]);
     for k in 0..n {
-        // listed beads are in range; the clamp only lets the compiler drop its checks
-        let i = (bead[k] as usize).min(last);
+        // listed particles are in range; the clamp only lets the compiler drop its checks
+        let i = (particle[k] as usize).min(last);
         let r = radius[i];
         // the body frame, as `x - disp` per component
         let (x, z) = (px[i] - q.disp_x, pz[i] - q.disp_z);
@@ -258,7 +258,7 @@ mod tests {
     use crate::physics::wall::{Sawtooth, Shape, Wall};
     use crate::speed::soa::Vec3s;
 
-    /// Beads near the paper's floor, listed at one place and tested at places within
+    /// Particles near the paper's floor, listed at one place and tested at places within
     /// the margin of it: the hits are those of the query, bit for bit, at every width.
     #[test]
     fn listed_segments_give_the_query_s_hits() {
@@ -293,7 +293,7 @@ mod tests {
             pos.push(Vec3::new(x, 0.0, -0.1e-3 + 0.9e-3 * next()));
             radius.push(0.25e-3 * (0.8 + 0.4 * next()));
         }
-        // every bead near the floor, some also near the side
+        // every particle near the floor, some also near the side
         let near: Vec<u32> = (0..n).map(|k| if k % 7 == 0 { 3 } else { 2 }).collect();
         let body0 = [(Vec3::new(0.1e-3, 0.0, 0.0), Vec3::zeros())];
         let mut lists = Vec::new();
@@ -314,7 +314,7 @@ mod tests {
         let mut touched = 0;
         for isa in crate::speed::isa::Isa::available() {
             for trial in 0..6 {
-                // beads and body moved, together by less than the margin
+                // particles and body moved, together by less than the margin
                 let shift = |v: f64| (v - 0.5) * 2.0 * 0.45 * margin;
                 let body = [(
                     body0[0].0 + Vec3::new(shift(next()), 0.0, shift(next())),
@@ -339,7 +339,10 @@ mod tests {
                         let rg = lists[0].range_of(lo, hi);
                         h.test_on(isa, &lists[0], rg, moved.view(), &radius, &body);
                         for (i, hit) in h.iter(&lists[0], &radius) {
-                            assert!((lo..hi).contains(&i), "{isa:?} bead {i} outside its chunk");
+                            assert!(
+                                (lo..hi).contains(&i),
+                                "{isa:?} particle {i} outside its chunk"
+                            );
                             got[i].push(hit);
                         }
                     }
@@ -347,7 +350,7 @@ mod tests {
                         want.clear();
                         let p = moved.get(i) - body[0].0;
                         st.hits(p, radius[i], &mut want);
-                        assert_eq!(got, &want, "{isa:?} bead {i} at {p:?}");
+                        assert_eq!(got, &want, "{isa:?} particle {i} at {p:?}");
                         touched += usize::from(!got.is_empty());
                     }
                 }
@@ -358,7 +361,7 @@ mod tests {
 
     #[test]
     fn too_small_a_margin_misses_hits() {
-        // the test above is able to fail: with no margin, beads that moved lose hits
+        // the test above is able to fail: with no margin, particles that moved lose hits
         let st = Sawtooth::new(0.3e-3, 6.0 / 17.0, 2.0, 0.1).expect("valid");
         let walls = vec![Wall {
             name: "floor".into(),

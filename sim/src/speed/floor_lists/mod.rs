@@ -1,13 +1,13 @@
-//! The sawtooth floor's candidate segments per bead, made with the near-wall sets, and
-//! their test for a whole chunk of beads in one vectorised loop.
+//! The sawtooth floor's candidate segments per particle, made with the near-wall sets, and
+//! their test for a whole chunk of particles in one vectorised loop.
 //!
 //! A sawtooth query ([`Sawtooth::hits`]) walks two to four segments with a branch at
-//! each test, which the CPU mispredicts for beads that bounce or roll over the teeth:
-//! in the drive it was a fifth of a step. Here the segments a bead's query could test
+//! each test, which the CPU mispredicts for particles that bounce or roll over the teeth:
+//! in the drive it was a fifth of a step. Here the segments a particle's query could test
 //! before the sets are made again are listed once (as the pair list lists pairs), and
 //! each step one loop runs the query's own tests on every listed segment, branch-free:
 //! the same tests in the same order (the segments a query would not test are masked
-//! out exactly as it decides them), so the same hits with the same bits. The bead pass
+//! out exactly as it decides them), so the same hits with the same bits. The wall contacts stage
 //! then reads the hits in list order instead of querying ([`Hits::iter`]).
 //!
 //! [`Sawtooth::hits`]: crate::physics::wall::Sawtooth::hits
@@ -21,10 +21,10 @@ use crate::speed::soa::Vec3s;
 use crate::Vec3;
 
 /// When the sawtooth floors are tested through lists ([`make`], [`Hits`]) instead of a
-/// query per bead. Results are the same bits either way; only the speed differs.
+/// query per particle. Results are the same bits either way; only the speed differs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WallLists {
-    /// Where few of the beads near a floor touch it (a bed thrown by the drive): there
+    /// Where few of the particles near a floor touch it (a bed thrown by the drive): there
     /// the query's branches are mispredicted and the lists are faster. Where most touch
     /// (a settled bed) the query's branches are predicted and it is faster (measured:
     /// the drive 8-9 % faster with the lists, the late fill 4-7 % slower).
@@ -34,11 +34,11 @@ pub enum WallLists {
     Never,
 }
 
-/// Below this many wall contacts per bead near a floor, [`WallLists::Auto`] lists.
+/// Below this many wall contacts per particle near a floor, [`WallLists::Auto`] lists.
 pub const LIST_BELOW: f64 = 0.5;
 
 impl WallLists {
-    /// Whether to list, with `contacts` wall contacts last step and `near` beads near a
+    /// Whether to list, with `contacts` wall contacts last step and `near` particles near a
     /// sawtooth floor.
     pub fn list(self, contacts: usize, near: usize) -> bool {
         match self {
@@ -49,7 +49,7 @@ impl WallLists {
     }
 }
 
-/// The listed segments of one sawtooth wall, in increasing (bead, segment), with what
+/// The listed segments of one sawtooth wall, in increasing (particle, segment), with what
 /// the query tests of each (struct-of-arrays, one entry per listed segment).
 #[derive(Debug, Clone, Default)]
 pub struct SawList {
@@ -59,7 +59,7 @@ pub struct SawList {
     body: usize,
     /// (height, length, 1 / period, widening) of the query's first tests.
     bounds: (f64, f64, f64, f64),
-    pub bead: Vec<u32>,
+    pub particle: Vec<u32>,
     seg: Vec<u32>,
     tooth: Vec<f64>,
     x0: Vec<f64>,
@@ -77,7 +77,7 @@ pub struct SawList {
 
 impl SawList {
     fn clear(&mut self) {
-        self.bead.clear();
+        self.particle.clear();
         self.seg.clear();
         let SawList {
             tooth,
@@ -100,23 +100,23 @@ impl SawList {
 
     /// How many segments are listed.
     pub fn len(&self) -> usize {
-        self.bead.len()
+        self.particle.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.bead.is_empty()
+        self.particle.is_empty()
     }
 
-    /// The listed segments of beads `lo..hi`, as a range of the list.
+    /// The listed segments of particles `lo..hi`, as a range of the list.
     pub fn range_of(&self, lo: usize, hi: usize) -> std::ops::Range<usize> {
-        let a = self.bead.partition_point(|&b| (b as usize) < lo);
-        let b = self.bead.partition_point(|&b| (b as usize) < hi);
+        let a = self.particle.partition_point(|&b| (b as usize) < lo);
+        let b = self.particle.partition_point(|&b| (b as usize) < hi);
         a..b
     }
 }
 
 /// Lists, for every sawtooth wall among the first 32 (those the near-wall sets cover),
-/// the segments each bead near it could test while it stays within `margin` of where
+/// the segments each particle near it could test while it stays within `margin` of where
 /// it is now (relative to the wall's body at `bodies`), reusing `lists`' storage; or
 /// none, where `mode` says not to with `contacts` wall contacts last step. The caller
 /// makes them whenever it makes the near-wall sets (`near`), with the same margin.
@@ -188,7 +188,7 @@ pub fn make(
                     (g.next_x0 == g.vx && g.next_z0 == g.vz)
                         || (g.next_dx == 0.0 && g.next_dz == 0.0)
                 );
-                l.bead.push(i as u32);
+                l.particle.push(i as u32);
                 l.seg.push(s as u32);
                 l.tooth.push(g.tooth);
                 l.x0.push(g.x0);

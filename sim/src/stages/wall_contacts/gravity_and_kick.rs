@@ -11,7 +11,7 @@ use crate::speed::soa::Vec3sMut;
 use crate::world::Sink;
 use crate::Vec3;
 
-/// Adds gravity to the forces of beads of masses `mass`.
+/// Adds gravity to the forces of particles of masses `mass`.
 #[inline(always)]
 fn add_gravity(g: Vec3, mass: &[f64], force: &mut Vec3sMut<'_>) {
     let n = mass.len();
@@ -23,9 +23,9 @@ fn add_gravity(g: Vec3, mass: &[f64], force: &mut Vec3sMut<'_>) {
     }
 }
 
-/// What closing the step reads besides the beads.
+/// What gravity and the kick read besides the particles.
 #[derive(Clone, Copy)]
-pub(crate) struct Closing<'a> {
+pub(crate) struct KickInputs<'a> {
     pub gravity: Vec3,
     pub sinks: &'a [Sink],
     pub bodies: &'a [(Vec3, Vec3)],
@@ -33,22 +33,27 @@ pub(crate) struct Closing<'a> {
 }
 
 widest! {
-    /// [`close`] on `isa`.
-    pub(crate) fn close_widest(
-        inp: Closing<'_>,
+    /// [`gravity_and_kick`] on `isa`.
+    pub(crate) fn gravity_and_kick_widest(
+        inp: KickInputs<'_>,
         b: &ReadView<'_>,
         first: usize,
         m: &mut WriteView<'_>,
-    ) -> (bool, bool) = close
+    ) -> (bool, bool) = gravity_and_kick
 }
 
-/// Closes the step for beads `first..first + m.spin.len()`, whose forces are complete:
-/// adds gravity, notes beads past a sink, gives the second half kick and the state check
-/// ([`integrate::kick_all`]). Loops over all the chunk's beads at once, so that they
-/// vectorise; each bead gets the same operations as one at a time. Returns whether a
-/// bead is past a sink and whether one failed the check.
+/// Ends the step for particles `first..first + m.spin.len()`, whose forces are complete:
+/// adds gravity, notes particles past a sink, gives the second half kick and the state check
+/// ([`integrate::kick_all`]). Loops over all the chunk's particles at once, so that they
+/// vectorise; each particle gets the same operations as one at a time. Returns whether a
+/// particle is past a sink and whether one failed the check.
 #[inline(always)]
-fn close(inp: Closing<'_>, b: &ReadView<'_>, first: usize, m: &mut WriteView<'_>) -> (bool, bool) {
+fn gravity_and_kick(
+    inp: KickInputs<'_>,
+    b: &ReadView<'_>,
+    first: usize,
+    m: &mut WriteView<'_>,
+) -> (bool, bool) {
     let mut found = (false, false);
     let n = m.spin.len();
     let (mass, radius) = (&b.mass[first..first + n], &b.radius[first..first + n]);
@@ -122,10 +127,10 @@ mod tests {
         m
     }
 
-    /// Each bead closed alone, as the definitions say: gravity added to the force, the
+    /// Each particle alone, as the definitions say: gravity added to the force, the
     /// sink's test, `kick_one`, then `sane`.
     #[test]
-    fn close_is_gravity_kick_one_and_sane_bit_for_bit_at_every_width() {
+    fn gravity_and_kick_is_gravity_kick_one_and_sane_bit_for_bit_at_every_width() {
         let n = 203;
         let mut u = crate::testing::uniform(11);
         let mut s = move || 2.0 * u() - 1.0;
@@ -159,7 +164,7 @@ mod tests {
             beyond: 0.8,
         };
         let first = 5;
-        // per bead, as the definitions say
+        // per particle, as the definitions say
         let (mut past, mut bad) = (false, false);
         let (mut ve, mut we, mut fe) = (Vec3s::new(), Vec3s::new(), Vec3s::new());
         for i in first..n {
@@ -203,13 +208,13 @@ mod tests {
                 torque: tail(&mut t, first),
                 spin: &mut sp[first..],
             };
-            let inp = Closing {
+            let inp = KickInputs {
                 gravity: g,
                 sinks: &sinks,
                 bodies: &bodies,
                 kick: Some((h, lim2)),
             };
-            let got = close_widest(isa, inp, &fixed, first, &mut mv);
+            let got = gravity_and_kick_widest(isa, inp, &fixed, first, &mut mv);
             assert_eq!(got, (past, bad), "{isa:?} flags");
             let bits = |a: &Vec3s| {
                 a.iter()

@@ -155,7 +155,7 @@ pub(crate) struct Found {
 
 impl Found {
     /// With what gravity and the kick found: (past a sink, failed the state check).
-    fn then_close(&mut self, (past, bad): (bool, bool)) {
+    fn then_kick(&mut self, (past, bad): (bool, bool)) {
         self.past_sink |= past;
         self.bad |= bad;
     }
@@ -247,8 +247,8 @@ pub(crate) fn run<K: Kernel>(
     found
 }
 
-/// Runs the kernel over the block, keeps the history and adds each output to its bead
-/// (in block order, which is the beads' and then the walls' order). Out of line: it
+/// Runs the kernel over the block, keeps the history and adds each output to its particle
+/// (in block order, which is the particles' and then the walls' order). Out of line: it
 /// comes once a block, and inlined it made each contact's code too big to be inlined
 /// into the walls' loops, so that every contact was a call.
 #[inline(never)]
@@ -298,7 +298,7 @@ impl Out<'_> {
     }
 }
 
-/// The wall whose contacts are being taken, and the chunk's first bead.
+/// The wall whose contacts are being taken, and the chunk's first particle.
 struct WallEnv {
     wi: u32,
     bvel: Vec3,
@@ -306,7 +306,7 @@ struct WallEnv {
     first: usize,
 }
 
-/// Bead i's contact `h` with the wall of `env`: its history from `cursor`, its geometry
+/// Particle i's contact `h` with the wall of `env`: its history from `cursor`, its geometry
 /// into the block (the block run when full). Inlined into each wall loop.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -342,8 +342,8 @@ fn wall_contact<K: Kernel>(
     }
 }
 
-/// Beads `first..first + m.vel.len()`: per wall the contacts of its near beads, in
-/// blocks, added to the pair stage's sums; then per bead gravity and the kick.
+/// Particles `first..first + m.vel.len()`: per wall the contacts of its near particles, in
+/// blocks, added to the pair stage's sums; then per particle gravity and the kick.
 #[inline(always)]
 fn chunk<K: Kernel>(
     inp: &WallInputs<'_, K>,
@@ -381,9 +381,9 @@ fn chunk<K: Kernel>(
     };
     saw.resize_with(inp.saw.len(), Hits::default);
     let end = first + count;
-    // wall by wall over the beads near each: a bead's contacts are still summed in
-    // increasing wall index (the same bits as bead by bead), and each wall's loop is
-    // one shape, one body and one history run (bead by bead, the walk over each bead's
+    // wall by wall over the particles near each: a particle's contacts are still summed in
+    // increasing wall index (the same bits as particle by particle), and each wall's loop is
+    // one shape, one body and one history run (particle by particle, the walk over each particle's
     // near walls was mispredicted)
     for (wi, wall) in inp.walls.iter().enumerate() {
         let (disp, bvel) = inp.bodies[wall.body];
@@ -395,7 +395,7 @@ fn chunk<K: Kernel>(
             first,
         };
         if let Some(l) = inp.saw.iter().position(|l| l.wall == wi) {
-            // listed segments: this step's test gives the beads with a hit
+            // listed segments: this step's test gives the particles with a hit
             let (h, list) = (&mut saw[l], &inp.saw[l]);
             h.test(list, list.range_of(first, end), b.pos, b.radius, inp.bodies);
             for (i, hit) in h.iter(list, b.radius) {
@@ -404,21 +404,21 @@ fn chunk<K: Kernel>(
             continue;
         }
         let near = inp.by_wall.get(wi).map_or(&[][..], Vec::as_slice);
-        let beads = &near[near.partition_point(|&k| (k as usize) < first)
+        let particles = &near[near.partition_point(|&k| (k as usize) < first)
             ..near.partition_point(|&k| (k as usize) < end)];
         match (&wall.shape, lanes.get(wi).and_then(Option::as_ref)) {
             (Shape::Plane(pl), _) => {
-                for &k in beads {
+                for &k in particles {
                     let i = k as usize;
                     if let Some(h) = pl.hit(bpos.get(i) - disp, b.radius[i]) {
                         wall_contact(inp, b, &env, &mut cursor, i, &h, &mut out, &mut m);
                     }
                 }
             }
-            // the floor's own arm: its queries four segments at a time, a batch of beads
+            // the floor's own arm: its queries four segments at a time, a batch of particles
             // at a time ([`crate::speed::floor_lanes`]), the match of `Shape::hits` left out
             (Shape::Sawtooth(st), Some(lanes)) => {
-                for part in beads.chunks(FLOOR_BATCH) {
+                for part in particles.chunks(FLOOR_BATCH) {
                     floor.clear();
                     floor_hits_widest(isa, st, lanes, part, bpos, disp, b.radius, floor);
                     for (k, hit) in floor.iter() {
@@ -428,7 +428,7 @@ fn chunk<K: Kernel>(
                 }
             }
             (shape, _) => {
-                for &k in beads {
+                for &k in particles {
                     let i = k as usize;
                     hits.clear();
                     shape.hits(bpos.get(i) - disp, b.radius[i], hits);
@@ -445,9 +445,9 @@ fn chunk<K: Kernel>(
         ..Found::default()
     };
 
-    found.then_close(gravity_and_kick::close_widest(
+    found.then_kick(gravity_and_kick::gravity_and_kick_widest(
         Isa::detected(),
-        gravity_and_kick::Closing {
+        gravity_and_kick::KickInputs {
             gravity: inp.gravity,
             sinks: inp.sinks,
             bodies: inp.bodies,

@@ -1,16 +1,15 @@
 //! How much a hand-off between two threads costs on this machine: two equal tasks run
 //! one after the other, through `rayon::join`, through `rayon::join` with the other
-//! worker kept spinning on `rayon::yield_now` (what the engine did before its team),
+//! worker kept spinning on `rayon::yield_now` (what the engine did before its pool),
 //! through a plain thread spinning on an atomic, and through the engine's
-//! `sim::speed::pool::Team`. Then the cost of two threads sharing a cache line at their bound:
-//! a kick-like pass over 13 arrays of 1500 values, cut in two for a team of two, with
+//! `sim::speed::pool::Pool`. Then the cost of two threads sharing a cache line at their bound:
+//! a kick-like pass over 13 arrays of 1500 values, cut in two for a pool of two, with
 //! the arrays on cache lines (as `sim::speed::alloc::LineAligned`, set here, gives) and 16
-//! bytes off them (what the system allocator gives). Numbers for docs/PERFORMANCE.md
-//! ("Threads").
+//! bytes off them (what the system allocator gives). Numbers in docs/performance-log/threads.md.
 //!
-//!     cargo run --release -p sim --example handoff -- 2000 20000
+//!     cargo bench -p sim --bench handoff -- 2000 20000
 
-use sim::speed::pool::Pool as Team;
+use sim::speed::pool::Pool;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -46,9 +45,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sizes
     };
     let iters = 20_000u32;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
-    let team = Team::new(2)?;
-    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread | sim::speed::pool::Team |");
+    let rayon_pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+    let pool = Pool::new(2)?;
+    println!("| rounds per task | one thread | rayon::join | join, other worker spinning | spinning thread | sim::speed::pool::Pool |");
     println!("|---:|---:|---:|---:|---:|---:|");
     for n in sizes {
         let serial = per_pair(iters, || {
@@ -58,14 +57,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         });
         let join = per_pair(iters, || {
-            pool.install(|| {
+            rayon_pool.install(|| {
                 for _ in 0..iters {
                     rayon::join(|| black_box(work(n)), || black_box(work(n)));
                 }
             })
         });
         let spinning = per_pair(iters, || {
-            pool.install(|| {
+            rayon_pool.install(|| {
                 let done = AtomicBool::new(false);
                 rayon::scope(|s| {
                     s.spawn(|_| {
@@ -111,16 +110,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 stop.store(true, Ordering::Release);
             })
         });
-        let teamed = per_pair(iters, || {
-            let _hot = team.stretch();
+        let pooled = per_pair(iters, || {
+            let _hot = pool.stretch();
             for _ in 0..iters {
-                team.map(0, vec![n, n], &|_, n| black_box(work(n)));
+                pool.map(0, vec![n, n], &|_, n| black_box(work(n)));
             }
         });
-        println!("| {n} | {serial:.2} | {join:.2} | {spinning:.2} | {thread:.2} | {teamed:.2} |");
+        println!("| {n} | {serial:.2} | {join:.2} | {spinning:.2} | {thread:.2} | {pooled:.2} |");
     }
     println!();
-    println!("| pass over 13 arrays of 1500, µs | one thread | team of two, cut at 752 |");
+    println!("| pass over 13 arrays of 1500, µs | one thread | pool of two, cut at 752 |");
     println!("|---|---:|---:|");
     let mut arrays: Vec<Vec<f64>> = (0..13).map(|k| vec![1.0 + f64::from(k); 1502]).collect();
     for (name, off) in [
@@ -135,7 +134,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         });
         let two = per_pair(iters, || {
-            let _hot = team.stretch();
+            let _hot = pool.stretch();
             for _ in 0..iters {
                 let (mut a, mut b) = (Vec::new(), Vec::new());
                 for v in arrays.iter_mut() {
@@ -143,7 +142,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     a.push(x);
                     b.push(y);
                 }
-                team.map(0, vec![a, b], &|_, mut p: Vec<&mut [f64]>| pass(&mut p));
+                pool.map(0, vec![a, b], &|_, mut p: Vec<&mut [f64]>| pass(&mut p));
             }
         });
         println!("| {name} | {one:.2} | {two:.2} |");
