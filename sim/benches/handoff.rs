@@ -1,11 +1,11 @@
-//! How much a hand-off between two threads costs on this machine: two equal tasks run
-//! one after the other, through `rayon::join`, through `rayon::join` with the other
-//! worker kept spinning on `rayon::yield_now` (what the engine did before its pool),
-//! through a plain thread spinning on an atomic, and through the engine's
-//! `sim::speed::pool::Pool`. Then the cost of two threads sharing a cache line at their bound:
-//! a kick-like pass over 13 arrays of 1500 values, cut in two for a pool of two, with
-//! the arrays on cache lines (as `sim::speed::alloc::LineAligned`, set here, gives) and 16
-//! bytes off them (what the system allocator gives). Numbers in docs/performance-log/threads.md.
+//! How much a hand-off between two threads costs on this machine: two equal tasks run one
+//! after the other, through `rayon::join`, through `rayon::join` with the other worker
+//! kept spinning on `rayon::yield_now` (what the engine did before its pool), through a
+//! plain thread spinning on an atomic, and through the engine's `sim::speed::pool::Pool`.
+//! Then the cost of two threads sharing a cache line at their bound: a kick-like pass
+//! over 13 arrays of 1500 values, cut in two for a pool of two, with the arrays on cache
+//! lines (as `sim::speed::alloc::LineAligned`, set here, gives) and 16 bytes off them
+//! (what the system allocator gives). Numbers in docs/performance-log/threads.md.
 //!
 //!     cargo bench -p sim --bench handoff -- 2000 20000
 

@@ -4,13 +4,13 @@
 //! on two threads over a half each, with and without a wait for each other after each
 //! pass (the engine's hand-offs), over one set of arrays cut at a line-aligned bound (the
 //! engine's layout) and over arrays of each thread's own, allocated apart (the halo
-//! design of docs/performance-log/round-p.md). Also what each thread's half takes step by step when
-//! the two wait for each other, which is what the engine's split stages pay for. Numbers
-//! in docs/performance-log/round-p.md. `gap` leaves that many values unused after each
-//! half of the one set of arrays, so that no line, page or prefetch stream of one
-//! thread's runs into the other's; `tail` 1 has the lower half's passes end away from the
-//! bound instead (its last 64 beads first). Each round runs every case once, so that the
-//! machine's quick and slow spells fall on all of them.
+//! design of docs/performance-log/round-p.md). Also what each thread's half takes step by
+//! step when the two wait for each other, which is what the engine's split stages pay
+//! for. Numbers in docs/performance-log/round-p.md. `gap` leaves that many values unused
+//! after each half of the one set of arrays, so that no line, page or prefetch stream of
+//! one thread's runs into the other's; `tail` 1 has the lower half's passes end away from
+//! the bound instead (its last 64 beads first). Each round runs every case once, so that
+//! the machine's quick and slow spells fall on all of them.
 //!
 //!     cargo bench -p sim --bench two_cores -- [beads] [rounds] [steps] [gap] [tail]
 

@@ -66,7 +66,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let mut sim = b.build()?;
     sim.run_until(fill)?;
-    println!("{} particles poured in {fill:.2} s", sim.world().particles.len());
+    println!(
+        "{} particles poured in {fill:.2} s",
+        sim.world().particles.len()
+    );
     for k in 1..=10 {
         sim.run_until(fill + 0.1 * k as f64)?;
         let (pp, pw) = sim.contact_counts();

@@ -154,30 +154,31 @@ impl SimulationBuilder {
         self
     }
 
-    /// Whether to take the engine's short cuts (default): a fused kernel for a model
-    /// that has one, looking only at the walls a particle can reach, and not testing pairs
-    /// too far apart to touch yet ([`crate::speed::sleeping_pairs`]). Off, every model runs part by
-    /// part, every wall is asked about every particle and every listed pair is tested.
-    /// Results are the same bits either way; this is for checking that, and for
+    /// Whether to take the engine's short cuts (default): a fused kernel for a model that
+    /// has one, looking only at the walls a particle can reach, and not testing pairs too
+    /// far apart to touch yet ([`crate::speed::sleeping_pairs`]). Off, every model runs
+    /// part by part, every wall is asked about every particle and every listed pair is
+    /// tested. Results are the same bits either way; this is for checking that, and for
     /// profiling.
     pub fn short_cuts(&mut self, on: bool) -> &mut Self {
         self.fused = on;
         self
     }
 
-    /// When to test sawtooth floors through per-particle segment lists (default: where few
-    /// particles near a floor touch it; see [`crate::speed::floor_lists::WallLists`]). Results are
-    /// the same bits either way; this is for checking that, and for profiling.
+    /// When to test sawtooth floors through per-particle segment lists (default: where
+    /// few particles near a floor touch it; see
+    /// [`crate::speed::floor_lists::WallLists`]). Results are the same bits either way;
+    /// this is for checking that, and for profiling.
     pub fn wall_lists(&mut self, mode: WallLists) -> &mut Self {
         self.wall_lists = mode;
         self
     }
 
     /// Whether to renumber the particles in space order at each neighbour-list rebuild
-    /// (default on; see [`crate::speed::reorder`]). It changes the order forces are summed in,
-    /// so results differ from an unsorted run in the last bits; it is the same on any
-    /// number of threads and across a resume either way. A model with a part that cannot
-    /// mirror its history is never renumbered.
+    /// (default on; see [`crate::speed::reorder`]). It changes the order forces are
+    /// summed in, so results differ from an unsorted run in the last bits; it is the same
+    /// on any number of threads and across a resume either way. A model with a part that
+    /// cannot mirror its history is never renumbered.
     pub fn spatial_sort(&mut self, on: bool) -> &mut Self {
         self.spatial_sort = on;
         self

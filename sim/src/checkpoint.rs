@@ -15,18 +15,18 @@ use serde::{Deserialize, Serialize};
 /// Everything that changes while a simulation runs.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct State {
-    pub particles: Particles,
-    pub removed: Vec<Removal>,
-    pub time: f64,
-    pub step: u64,
-    pub next_id: u64,
-    pub dt: f64,
+    pub(crate) particles: Particles,
+    pub(crate) removed: Vec<Removal>,
+    pub(crate) time: f64,
+    pub(crate) step: u64,
+    pub(crate) next_id: u64,
+    pub(crate) dt: f64,
     /// (displacement, velocity) of each wall body.
-    pub bodies: Vec<(Vec3, Vec3)>,
-    pub neighbors: NeighborList,
-    pub pair_history: PairHistory,
-    pub wall_history: WallHistory,
-    pub inserters: Vec<Inserter>,
+    pub(crate) bodies: Vec<(Vec3, Vec3)>,
+    pub(crate) neighbors: NeighborList,
+    pub(crate) pair_history: PairHistory,
+    pub(crate) wall_history: WallHistory,
+    pub(crate) inserters: Vec<Inserter>,
 }
 
 impl State {

@@ -17,6 +17,10 @@
 //! Around them: the set-up ([`builder`], [`world`], [`particles`], [`insertion`]), the
 //! running simulation ([`simulation`]), its checkpoints, hooks and errors.
 
+// The module docs map the design, internals included: read them with
+// `cargo doc -p sim --document-private-items`.
+#![allow(rustdoc::private_intra_doc_links)]
+
 pub mod builder;
 pub mod checkpoint;
 pub mod error;

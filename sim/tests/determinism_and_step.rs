@@ -7,7 +7,7 @@ use sim::insertion::InsertionSpec;
 use sim::physics::motion::Harmonic;
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::Trough;
-use sim::speed::floor_lists::WallLists;
+use sim::speed::WallLists;
 use sim::world::Sink;
 use sim::{SimError, Simulation, SimulationBuilder, Vec3};
 

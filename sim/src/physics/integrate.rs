@@ -1,7 +1,7 @@
 //! Velocity Verlet for translation and rotation, as arithmetic over slices of particles:
 //! a half kick, a drift, the force evaluation, a second half kick. The spin resistance
 //! (rolling friction) is applied in the kicks, after the other torques, and capped so
-//! that it stops a spin without ever reversing it. [`kick_one`] is the definition of one
+//! that it stops a spin without ever reversing it. `kick_one` is the definition of one
 //! particle's kick; the loops here are held to it bit for bit. The stages
 //! ([`crate::stages::first_half`], [`crate::stages::wall_contacts`]) run them over the
 //! threads' ranges.
@@ -76,8 +76,8 @@ pub(crate) fn kick_all<const ZERO: bool>(k: &mut Kick<'_>, h: f64) {
     kick_spins::<ZERO>(&mut s.omega, &mut s.torque, s.spin, &k.inv_inertia[..n], h);
 }
 
-/// The rotational part of a half kick of h for each of `ii.len()` particles: omega += T h/I,
-/// then the spin capped by the resistance as `kick_spin` does (and with `ZERO` the
+/// The rotational part of a half kick of h for each of `ii.len()` particles:
+/// omega += T h/I, then the spin capped by the resistance as `kick_spin` does (and with `ZERO` the
 /// torque and resistance zeroed), in one loop that vectorises (the root and the division
 /// taken for every lane, the result kept where a resistance acts).
 #[inline(always)]

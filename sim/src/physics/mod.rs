@@ -9,7 +9,7 @@
 
 pub mod contact;
 pub mod effects;
-pub mod integrate;
+pub(crate) mod integrate;
 pub mod material;
 pub mod motion;
 pub mod params;

@@ -1,12 +1,16 @@
-//! A global allocator for programs that run the engine: every allocation of a kilobyte
-//! or more starts on a cache line (64 bytes). The particle arrays then do too, so that
+//! A global allocator for programs that run the engine: every allocation of a kilobyte or
+//! more starts on a cache line (64 bytes). The particle arrays then do too, so that
 //! threads owning neighbouring ranges of particles (bounds at multiples of
-//! [`crate::speed::split::LINE_PARTICLES`]) never write the same line of an array, and a vector
-//! load of eight values never straddles two lines; the system allocator aligns to 16
-//! bytes only. Measured on the paper's drive (docs/PERFORMANCE.md, round i): 8 % faster
-//! on two threads, 4-5 % on one, the same bits. Small allocations are left as they are.
+//! [`crate::speed::split::LINE_PARTICLES`]) never write the same line of an array, and a
+//! vector load of eight values never straddles two lines; the system allocator aligns to
+//! 16 bytes only. Measured on the paper's drive (docs/PERFORMANCE.md, "Arrays on cache
+//! lines"): 8 % faster on two threads, 4-5 % on one, the same bits. Small allocations are
+//! left as they are.
 //!
-//! Use: `#[global_allocator] static ALLOC: sim::alloc::LineAligned = sim::alloc::LineAligned;`
+//! Use:
+//!
+//!     #[global_allocator]
+//!     static ALLOC: sim::speed::alloc::LineAligned = sim::speed::alloc::LineAligned;
 
 // An allocator is unsafe by definition: it hands out raw memory.
 #![allow(unsafe_code)]

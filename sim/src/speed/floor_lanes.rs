@@ -1,16 +1,17 @@
-//! The sawtooth floor's query four segments at a time, for the particles near the floor in
-//! one call: each query's candidate segments (from tooth k's gentle face on) are read as
-//! one record per tooth ([`Window`]: four segments' fields side by side), tested in four
-//! lanes without a branch (one AVX2 vector where the CPU has it), and only the hits are
-//! read out. The same tests as [`Sawtooth::hits`], the same operations in the same order
-//! on each segment, so the same hits to the bit (tested against it at every vector
+//! The sawtooth floor's query four segments at a time, for the particles near the floor
+//! in one call: each query's candidate segments (from tooth k's gentle face on) are read
+//! as one record per tooth ([`Window`]: four segments' fields side by side), tested in
+//! four lanes without a branch (one AVX2 vector where the CPU has it), and only the hits
+//! are read out. The same tests as [`Sawtooth::hits`], the same operations in the same
+//! order on each segment, so the same hits to the bit (tested against it at every vector
 //! width). A query whose candidates do not fit in four segments (possible only for a
-//! sphere at least a tooth's period wide; the paper's particles are half a period wide) is
-//! handed to that loop.
+//! sphere at least a tooth's period wide; the paper's particles are half a period wide)
+//! is handed to that loop.
 //!
 //! Why: the loop tests one segment at a time, with branches that depend on where the
-//! particle sits on its tooth; in the paper's fill a second query per particle cost 10-12 % of a
-//! step, and this takes about 3 % off one (docs/PERFORMANCE.md, round q).
+//! particle sits on its tooth; in the paper's fill a second query per particle cost
+//! 10-12 % of a step, and this takes about 3 % off one (docs/PERFORMANCE.md, "Floor query in
+//! lanes").
 
 use crate::physics::wall::sawtooth::{Sawtooth, SegmentTest};
 use crate::physics::wall::WallHit;
@@ -104,9 +105,10 @@ struct Touched {
     dist2: [f64; LANES],
 }
 
-/// The hits of particles `particles` (positions less `disp`: the floor's frame) with the floor,
-/// particle by particle and in increasing feature within a particle (as [`Sawtooth::hits`] gives
-/// them), added to `out` with their particle; on AVX2 where `isa` has it.
+/// The hits of particles `particles` (positions less `disp`: the floor's frame) with the
+/// floor, particle by particle and in increasing feature within a particle (as
+/// [`Sawtooth::hits`] gives them), added to `out` with their particle; on AVX2 where
+/// `isa` has it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn floor_hits_widest(
     isa: crate::speed::isa::Isa,
@@ -380,7 +382,8 @@ mod tests {
                 pos.push(Vec3::new(x, 5e-3 * next(), z));
                 radius.push(r);
             }
-            // a tooth tip and a valley exactly, a NaN particle, and particles at the far end
+            // a tooth tip and a valley exactly, a NaN particle, and particles at the far
+            // end
             pos.push(Vec3::new(0.85e-3, 1e-3, 0.3e-3 + 0.2e-3));
             radius.push(0.25e-3);
             pos.push(Vec3::new(1e-3, 1e-3, 0.2e-3));

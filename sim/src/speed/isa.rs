@@ -5,7 +5,8 @@
 /// The instruction sets the vectorised loops are compiled for. Each runs the same Rust
 /// arithmetic (Rust never fuses a multiply and an add unless told to, and roots and
 /// divisions are correctly rounded at any width), so all give the same bits; wider
-/// vectors do more of a loop's iterations per instruction (docs/PERFORMANCE.md, round f).
+/// vectors do more of a loop's iterations per instruction (docs/PERFORMANCE.md,
+/// "Instruction-set dispatch").
 /// Loops are compiled for each with `#[target_feature]` and picked per call with
 /// [`Isa::detected`]; a level the CPU lacks falls back to the baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -14,12 +14,14 @@
 //! - [`alloc`]: a global allocator that puts large blocks on cache lines.
 
 pub mod alloc;
-pub mod floor_lanes;
-pub mod floor_lists;
-pub mod isa;
+pub(crate) mod floor_lanes;
+pub(crate) mod floor_lists;
+pub(crate) mod isa;
 pub mod pool;
-pub mod reorder;
-pub mod sleeping_pairs;
+pub(crate) mod reorder;
+pub(crate) mod sleeping_pairs;
 pub mod soa;
-pub mod split;
+pub(crate) mod split;
 pub(crate) mod threads;
+
+pub use floor_lists::WallLists;

@@ -1,15 +1,16 @@
 //! A fixed pool of threads for the engine's parallel stages. Part c of every stage runs
-//! on thread c (part 0 on the caller), so each thread works on the same particles from stage
-//! to stage and step to step, and they stay in its core's cache. While a stretch of steps
-//! runs the other threads spin between stages (the pool is "hot"); otherwise they sleep.
+//! on thread c (part 0 on the caller), so each thread works on the same particles from
+//! stage to stage and step to step, and they stay in its core's cache. While a stretch of
+//! steps runs the other threads spin between stages (the pool is "hot"); otherwise they
+//! sleep.
 //!
 //! Why not rayon: on the paper's 1500 particles a stage lasts a few to some tens of
 //! microseconds. Through `rayon` (a worker spinning on `yield_now`, stealing each stage's
 //! second half) two threads were slower than one in every stage, the perfectly parallel
-//! first kick included (14 µs a step against 9.6), since a stolen job starts late and
-//! its caller waits in `sched_yield`; and a chunk is not bound to a thread. Here a stage
-//! is handed over by one store and one load per thread (see docs/PERFORMANCE.md,
-//! "Threads").
+//! first kick included (14 µs a step against 9.6), since a stolen job starts late and its
+//! caller waits in `sched_yield`; and a chunk is not bound to a thread. Here a stage is
+//! handed over by one store and one load per thread (see docs/PERFORMANCE.md, "Thread
+//! pool").
 
 // The hand-over passes a pointer to a job on the caller's stack, as rayon's `join` does;
 // the caller waits until every thread has finished with it before the job goes away.

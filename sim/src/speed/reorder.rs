@@ -1,9 +1,9 @@
-//! Renumbering the particles in space order, for cache locality. Particles are numbered in
-//! insertion order, which in a poured bed has little to do with where they lie: a particle's
-//! neighbours then sit anywhere in the arrays and every pair touches two far-apart cache
-//! lines. At each neighbour-list rebuild the particles are renumbered by the grid cell they
-//! are in (x slowest, then y, then z; by old number within a cell), so that neighbours are
-//! near in memory and the pair list walks the arrays almost in order.
+//! Renumbering the particles in space order, for cache locality. Particles are numbered
+//! in insertion order, which in a poured bed has little to do with where they lie: a
+//! particle's neighbours then sit anywhere in the arrays and every pair touches two
+//! far-apart cache lines. At each neighbour-list rebuild the particles are renumbered by
+//! the grid cell they are in (x slowest, then y, then z; by old number within a cell), so
+//! that neighbours are near in memory and the pair list walks the arrays almost in order.
 //!
 //! The order is a function of the positions alone (a counting sort, no hashing), so it is
 //! the same on any number of threads and after a resume. Renumbering changes the order

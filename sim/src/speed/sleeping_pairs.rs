@@ -1,15 +1,16 @@
-//! Which listed pairs the pair stage may skip: a pair found apart by a gap g cannot
-//! touch before its two particles have moved g between them, and no particle moves faster than
-//! the fastest one. [`PairWake`] sums, step by step, a bound on how far any one particle can
-//! have moved since the list was made (its *travel*); a pair tested at travel T and found
-//! apart by g sleeps while the travel stays below T + g/2, less margins for rounding.
+//! Which listed pairs the pair stage may skip: a pair found apart by a gap g cannot touch
+//! before its two particles have moved g between them, and no particle moves faster than
+//! the fastest one. [`PairWake`] sums, step by step, a bound on how far any one particle
+//! can have moved since the list was made (its *travel*); a pair tested at travel T and
+//! found apart by g sleeps while the travel stays below T + g/2, less margins for
+//! rounding.
 //!
 //! A sleeping pair is one that provably does not touch, and every awake pair gets the
 //! pair stage's own test, so the contacts found, their order and every result are the
 //! same bits as testing every listed pair each step; only the work changes. In a paper
-//! run the bed's fastest particle moves about half a micrometre a step and most listed pairs
-//! are tens of micrometres apart, so each is tested every few tens of steps instead of
-//! each step (docs/PERFORMANCE.md, round n).
+//! run the bed's fastest particle moves about half a micrometre a step and most listed
+//! pairs are tens of micrometres apart, so each is tested every few tens of steps instead
+//! of each step (docs/PERFORMANCE.md, "Sleeping pairs").
 
 use crate::speed::soa::Vec3sRef;
 

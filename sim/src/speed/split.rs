@@ -5,15 +5,15 @@
 use crate::stages::contact_history::History;
 
 /// How the particles and the pair list are shared among threads, each owning a contiguous
-/// range of particles (chunk c: particles `bounds[c]..bounds[c + 1]`). The list is sorted by
-/// (i, j) with i < j, so the pairs whose i is in chunk c are one stretch of it: chunk c's
-/// own pairs, whose history it keeps. A pair whose j lies in a later chunk is computed
-/// there too (a foreign pair of that chunk), from a copy of its history taken before the
-/// stage, so that each thread adds outputs to its own particles only and no thread reads a
-/// slot another writes. A particle's foreign pairs are listed under earlier particles than its
-/// own, so each particle still sums its pairs in list order: the same bits as one thread,
-/// wherever the bounds lie. A cross pair is computed twice; in exchange no output goes
-/// through memory to be gathered back per particle.
+/// range of particles (chunk c: particles `bounds[c]..bounds[c + 1]`). The list is sorted
+/// by (i, j) with i < j, so the pairs whose i is in chunk c are one stretch of it: chunk
+/// c's own pairs, whose history it keeps. A pair whose j lies in a later chunk is
+/// computed there too (a foreign pair of that chunk), from a copy of its history taken
+/// before the stage, so that each thread adds outputs to its own particles only and no
+/// thread reads a slot another writes. A particle's foreign pairs are listed under
+/// earlier particles than its own, so each particle still sums its pairs in list order:
+/// the same bits as one thread, wherever the bounds lie. A cross pair is computed twice;
+/// in exchange no output goes through memory to be gathered back per particle.
 #[derive(Debug, Default)]
 pub struct Split {
     /// Particles it is planned for.
@@ -105,14 +105,15 @@ impl Split {
     }
 
     /// Listed pairs that cross from one chunk to another.
+    #[cfg(test)]
     pub fn cross_pairs(&self) -> usize {
         self.foreign.iter().map(Vec::len).sum()
     }
 }
 
-/// Particles per cache line of a particle array: bounds between threads are kept at multiples of
-/// it, so that with the arrays on lines (see [`crate::speed::alloc`]) no two threads write the
-/// same line.
+/// Particles per cache line of a particle array: bounds between threads are kept at
+/// multiples of it, so that with the arrays on lines (see [`crate::speed::alloc`]) no two
+/// threads write the same line.
 pub const LINE_PARTICLES: usize = 8;
 
 /// `b` moved to the nearest multiple of [`LINE_PARTICLES`] (or `n`, the end).
@@ -142,7 +143,8 @@ pub fn balanced(bounds: &[usize], busy: &[Vec<f64>]) -> Vec<usize> {
     if stages.is_empty() || count < 2 || stages.iter().all(|t| t.iter().sum::<f64>() <= 0.0) {
         return bounds.to_vec();
     }
-    // time of stage s from particle 0 up to particle x, the time per particle even within a chunk
+    // time of stage s from particle 0 up to particle x, the time per particle even within
+    // a chunk
     let upto = |s: &[f64], x: usize| -> f64 {
         let mut t = 0.0;
         for c in 0..count {

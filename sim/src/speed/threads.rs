@@ -9,8 +9,8 @@ use std::sync::Arc;
 /// Beds smaller than this step on one thread even when threads are given. A step hands
 /// work to the pool three times (about 1 µs each on a 2-vCPU machine) and one thread
 /// spends some 35 ns per particle per step, so from a few hundred particles on two
-/// threads pay: 750 ran 1.1-1.35x faster on two (docs/PERFORMANCE.md, "Threads"). A
-/// stretch of steps that starts below it stays on one thread to its end.
+/// threads pay: 750 ran 1.1-1.35x faster on two (docs/PERFORMANCE.md, "Small beds on one
+/// thread"). A stretch of steps that starts below it stays on one thread to its end.
 pub const PARALLEL_MIN_PARTICLES: usize = 512;
 
 /// Steps between two rebalancings of the threads' shares of the particles.

@@ -1,7 +1,8 @@
-//! The cell grid by which the particles are renumbered ([`crate::speed::reorder`]) and the
-//! neighbour list is built ([`crate::stages::neighbor_list`]): cells of a given side from the lowest
-//! corner of the particles, numbered x slowest, then y, then z. The two share it so that
-//! particles just renumbered are in the build's cell order, which its faster path needs.
+//! The cell grid by which the particles are renumbered ([`crate::speed::reorder`]) and
+//! the neighbour list is built ([`crate::stages::neighbor_list`]): cells of a given side
+//! from the lowest corner of the particles, numbered x slowest, then y, then z. The two
+//! share it so that particles just renumbered are in the build's cell order, which its
+//! faster path needs.
 
 use crate::speed::soa::Vec3s;
 use crate::Vec3;

@@ -42,8 +42,9 @@ impl Moved {
     }
 }
 
-/// One chunk of particles for the first half (index 0 is the chunk's first particle): what the
-/// kick works on, the positions, and the list's reference positions (none: no check).
+/// One chunk of particles for the first half (index 0 is the chunk's first particle):
+/// what the kick works on, the positions, and the list's reference positions (none: no
+/// check).
 struct FirstHalf<'a> {
     kick: Kick<'a>,
     pos: Vec3sMut<'a>,

@@ -16,18 +16,20 @@
 //!
 //! The contacts' history from one step to the next is kept in [`contact_history`].
 
-pub mod body_forces;
-pub mod cell_grid;
-pub mod contact_history;
-pub mod exchange;
-pub mod first_half;
-pub mod near_walls;
-pub mod neighbor_list;
-pub mod neighbor_search;
-pub mod pair_contacts;
-pub mod state_check;
-pub mod wall_contacts;
-pub mod wall_motion;
+pub(crate) mod body_forces;
+pub(crate) mod cell_grid;
+pub(crate) mod contact_history;
+pub(crate) mod exchange;
+pub(crate) mod first_half;
+pub(crate) mod near_walls;
+pub(crate) mod neighbor_list;
+pub(crate) mod neighbor_search;
+pub(crate) mod pair_contacts;
+pub(crate) mod state_check;
+pub(crate) mod wall_contacts;
+pub(crate) mod wall_motion;
+
+pub use state_check::Limits;
 
 use std::time::{Duration, Instant};
 

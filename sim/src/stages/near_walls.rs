@@ -161,7 +161,8 @@ mod tests {
 
     #[test]
     fn by_wall_lists_each_wall_s_particles_and_skips_listed_walls() {
-        // particle 0 near walls 0 and 2, particle 1 none, particle 2 wall 2, particle 3 walls 0 and 1
+        // particle 0 near walls 0 and 2, particle 1 none, particle 2 wall 2, particle 3
+        // walls 0 and 1
         let near = [0b101, 0, 0b100, 0b011];
         let mut by = vec![vec![9]; 7];
         by_wall(&near, 3, 0, &mut by);

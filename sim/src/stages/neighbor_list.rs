@@ -56,7 +56,9 @@ impl NeighborList {
         self.forced || n != self.ref_pos.len()
     }
 
-    /// Whether some particle has moved more than skin/2 since the last build.
+    /// Whether some particle has moved more than skin/2 since the last build (the first
+    /// half's check, one particle at a time).
+    #[cfg(test)]
     pub fn needs_rebuild(&self, pos: &Vec3s) -> bool {
         if self.forced || pos.len() != self.ref_pos.len() {
             return true;
@@ -96,20 +98,20 @@ impl NeighborList {
             self.cell_start[k + 1] += self.cell_start[k];
         }
         if in_order {
-            // particles numbered in cell order (as `crate::speed::reorder` leaves them): every j > i
-            // lies in i's cell or a later one
+            // particles numbered in cell order (as `crate::speed::reorder` leaves them):
+            // every j > i lies in i's cell or a later one
             self.forward(&grid, pos, radius);
         } else {
             self.all_cells(&grid, pos, radius);
         }
     }
 
-    /// The pairs of particles numbered in cell order: per particle, the particles after it in its
-    /// cell and in the 13 neighbour cells that come later in the order. Those are five
-    /// runs of consecutive numbers, in increasing order, so each particle's row comes out
-    /// sorted, and each run is tested without a branch (a particle kept or not moves only
-    /// the end of the row), where testing every neighbour cell's particles against `j > i`
-    /// mispredicted about half of the tests.
+    /// The pairs of particles numbered in cell order: per particle, the particles after
+    /// it in its cell and in the 13 neighbour cells that come later in the order. Those
+    /// are five runs of consecutive numbers, in increasing order, so each particle's row
+    /// comes out sorted, and each run is tested without a branch (a particle kept or not
+    /// moves only the end of the row), where testing every neighbour cell's particles
+    /// against `j > i` mispredicted about half of the tests.
     fn forward(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
         let n = radius.len().min(pos.len());
         let (px, py, pz, radius) = (&pos.x[..n], &pos.y[..n], &pos.z[..n], &radius[..n]);
@@ -166,8 +168,8 @@ impl NeighborList {
         }
     }
 
-    /// The pairs when particles are not in cell order: per particle, every particle after it in the
-    /// 27 cells around it, each row sorted.
+    /// The pairs when particles are not in cell order: per particle, every particle after
+    /// it in the 27 cells around it, each row sorted.
     fn all_cells(&mut self, grid: &Grid, pos: &Vec3s, radius: &[f64]) {
         let n = pos.len();
         self.sorted.clear();
@@ -267,8 +269,8 @@ mod tests {
 
     #[test]
     fn particles_in_cell_order_give_the_same_pairs_through_the_later_cells_only() {
-        // a dense jittered box, some particles on the grid's faces and corners, radii varied;
-        // renumbered as the simulation does before each build
+        // a dense jittered box, some particles on the grid's faces and corners, radii
+        // varied; renumbered as the simulation does before each build
         let mut next = crate::testing::uniform(99);
         let skin = 0.1e-3;
         let mut pos = Vec3s::new();

@@ -1,11 +1,11 @@
-//! The pair-contact stage: over the Verlet list, find the touching pairs, run the
-//! contact kernel on each, keep its history in the pair's slot and add its output to the
-//! two particles' sums.
+//! The pair-contact stage: over the Verlet list, find the touching pairs, run the contact
+//! kernel on each, keep its history in the pair's slot and add its output to the two
+//! particles' sums.
 //!
 //! Threads each own a contiguous range of particles ([`Split`]) and add outputs only to
-//! their own particles, each particle's over its pairs in list order, as one thread does: results
-//! are the same bits for any thread count (no float atomics, no order that depends on
-//! timing).
+//! their own particles, each particle's over its pairs in list order, as one thread does:
+//! results are the same bits for any thread count (no float atomics, no order that
+//! depends on timing).
 
 use crate::particles::{Particles, ReadView, WriteView};
 use crate::physics::contact::kernel::{Block, Kernel};
@@ -261,9 +261,9 @@ fn flush<K: Kernel>(
     b.len = 0;
 }
 
-/// A chunk's foreign pairs (`ks`; `prev`: the history of those that touched last step,
-/// by place in `ks`): those that touch get the kernel, and the j side of the output is
-/// added to the chunk's particles (from `lo`); the history is kept by the chunk that owns the
+/// A chunk's foreign pairs (`ks`; `prev`: the history of those that touched last step, by
+/// place in `ks`): those that touch get the kernel, and the j side of the output is added
+/// to the chunk's particles (from `lo`); the history is kept by the chunk that owns the
 /// pair.
 fn foreign_pairs<K: Kernel>(
     kernel: &K,
@@ -309,8 +309,8 @@ fn foreign_pairs<K: Kernel>(
     run(block, s);
 }
 
-/// The per-particle arrays the pair loops read, each cut to the particle count, so that each
-/// index is checked once.
+/// The per-particle arrays the pair loops read, each cut to the particle count, so that
+/// each index is checked once.
 #[derive(Clone, Copy)]
 struct PairArrays<'a> {
     pos: Vec3sRef<'a>,
@@ -388,7 +388,7 @@ widest! {
 }
 
 /// Which of the listed pairs (at most [`SCAN`]) the pair loop must visit, as bits (pair
-/// q: bit q % 64 of word q / 64): those awake at `travel` ([`pair_wake`]), and those
+/// q: bit q % 64 of word q / 64): those awake at `travel` ([`sleeping_pairs`]), and those
 /// that touched last step (`touching`), whose history the loop clears if they no longer
 /// touch. The loop reads two contiguous arrays and vectorises without gathers; the
 /// pre-scan it replaced gathered eight coordinates a listed pair, and in a paper run

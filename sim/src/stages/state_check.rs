@@ -25,8 +25,8 @@ impl Default for Limits {
     }
 }
 
-/// Largest overlap / radius seen by a contact stage, and which particle (by id); the first one in stage
-/// order wins ties, so it does not depend on threads.
+/// Largest overlap / radius seen by a contact stage, and which particle (by id); the
+/// first one in stage order wins ties, so it does not depend on threads.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Worst {
     pub fraction: f64,

@@ -1,6 +1,6 @@
-//! Stokes drag of the surrounding gas on each particle, F = -3 pi mu d (v - v_gas): the first
-//! plug-in effect. In air (mu = 1.8e-5 Pa s) a 0.5 mm glass particle feels 8.5e-8 N at
-//! 1 m/s, about 5 % of its weight; on the Moon, in vacuum, it is absent.
+//! Stokes drag of the surrounding gas on each particle, F = -3 pi mu d (v - v_gas): the
+//! first plug-in effect. In air (mu = 1.8e-5 Pa s) a 0.5 mm glass particle feels 8.5e-8 N
+//! at 1 m/s, about 5 % of its weight; on the Moon, in vacuum, it is absent.
 
 use super::{EffectInfo, Registered};
 use crate::error::SimError;

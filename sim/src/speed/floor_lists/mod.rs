@@ -1,14 +1,14 @@
-//! The sawtooth floor's candidate segments per particle, made with the near-wall sets, and
-//! their test for a whole chunk of particles in one vectorised loop.
+//! The sawtooth floor's candidate segments per particle, made with the near-wall sets,
+//! and their test for a whole chunk of particles in one vectorised loop.
 //!
-//! A sawtooth query ([`Sawtooth::hits`]) walks two to four segments with a branch at
-//! each test, which the CPU mispredicts for particles that bounce or roll over the teeth:
-//! in the drive it was a fifth of a step. Here the segments a particle's query could test
+//! A sawtooth query ([`Sawtooth::hits`]) walks two to four segments with a branch at each
+//! test, which the CPU mispredicts for particles that bounce or roll over the teeth: in
+//! the drive it was a fifth of a step. Here the segments a particle's query could test
 //! before the sets are made again are listed once (as the pair list lists pairs), and
 //! each step one loop runs the query's own tests on every listed segment, branch-free:
-//! the same tests in the same order (the segments a query would not test are masked
-//! out exactly as it decides them), so the same hits with the same bits. The wall contacts stage
-//! then reads the hits in list order instead of querying ([`Hits::iter`]).
+//! the same tests in the same order (the segments a query would not test are masked out
+//! exactly as it decides them), so the same hits with the same bits. The wall contacts
+//! stage then reads the hits in list order instead of querying ([`Hits::iter`]).
 //!
 //! [`Sawtooth::hits`]: crate::physics::wall::Sawtooth::hits
 
@@ -99,12 +99,9 @@ impl SawList {
     }
 
     /// How many segments are listed.
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.particle.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.particle.is_empty()
     }
 
     /// The listed segments of particles `lo..hi`, as a range of the list.

@@ -43,10 +43,10 @@ widest! {
 }
 
 /// Ends the step for particles `first..first + m.spin.len()`, whose forces are complete:
-/// adds gravity, notes particles past a sink, gives the second half kick and the state check
-/// ([`integrate::kick_all`]). Loops over all the chunk's particles at once, so that they
-/// vectorise; each particle gets the same operations as one at a time. Returns whether a
-/// particle is past a sink and whether one failed the check.
+/// adds gravity, notes particles past a sink, gives the second half kick and the state
+/// check ([`integrate::kick_all`]). Loops over all the chunk's particles at once, so that
+/// they vectorise; each particle gets the same operations as one at a time. Returns
+/// whether a particle is past a sink and whether one failed the check.
 #[inline(always)]
 fn gravity_and_kick(
     inp: KickInputs<'_>,

@@ -381,10 +381,10 @@ fn chunk<K: Kernel>(
     };
     saw.resize_with(inp.saw.len(), Hits::default);
     let end = first + count;
-    // wall by wall over the particles near each: a particle's contacts are still summed in
-    // increasing wall index (the same bits as particle by particle), and each wall's loop is
-    // one shape, one body and one history run (particle by particle, the walk over each particle's
-    // near walls was mispredicted)
+    // wall by wall over the particles near each: a particle's contacts are still summed
+    // in increasing wall index (the same bits as particle by particle), and each wall's
+    // loop is one shape, one body and one history run (particle by particle, the walk
+    // over each particle's near walls was mispredicted)
     for (wi, wall) in inp.walls.iter().enumerate() {
         let (disp, bvel) = inp.bodies[wall.body];
         let mut cursor = WallCursor::for_wall(old_walls, wi as u32, first as u32);
@@ -415,8 +415,9 @@ fn chunk<K: Kernel>(
                     }
                 }
             }
-            // the floor's own arm: its queries four segments at a time, a batch of particles
-            // at a time ([`crate::speed::floor_lanes`]), the match of `Shape::hits` left out
+            // the floor's own arm: its queries four segments at a time, a batch of
+            // particles at a time ([`crate::speed::floor_lanes`]), the match of
+            // `Shape::hits` left out
             (Shape::Sawtooth(st), Some(lanes)) => {
                 for part in particles.chunks(FLOOR_BATCH) {
                     floor.clear();

@@ -1,8 +1,8 @@
 //! The seed paper's contact model fused into one kernel: [`hertz`], [`mindlin_no_slip`]
 //! and [`rolling_type_a`], the same arithmetic in the same order, computed in registers
-//! for one contact at a time. The engine chooses it whenever a model is made of exactly these
-//! three parts ([`KERNEL`]); the tests below hold it to the parts bit for bit, so the
-//! physics stays defined by the three part files.
+//! for one contact at a time. The engine chooses it whenever a model is made of exactly
+//! these three parts ([`KERNEL`]); the tests below hold it to the parts bit for bit, so
+//! the physics stays defined by the three part files.
 //!
 //! [`hertz`]: crate::physics::contact::hertz
 //! [`mindlin_no_slip`]: crate::physics::contact::mindlin_no_slip
