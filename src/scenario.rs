@@ -2,12 +2,11 @@
 //! into SI units and a [`sim::Simulation`] (materials, the finned trough on a vibrating
 //! body, the inclined gravity, the fill, the discharge sink at the open end).
 
-use crate::config::contact::ContactSpec;
+use crate::config::contact::{self, ContactSpec};
 use crate::config::SimConfig;
 use anyhow::{Context, Result};
 use sim::insertion::InsertionSpec;
 use sim::physics::contact::PartParams;
-use sim::physics::material::Material;
 use sim::physics::motion::{Harmonic, HarmonicTerm};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::Trough;
@@ -100,22 +99,18 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
 /// step. Returns the builder and the beads' material.
 pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::material::MaterialId)> {
     let mut b = SimulationBuilder::new();
-    let glass = b.material(Material::from_shear_modulus(
-        c.particles.density_kg_m3,
-        c.particles.shear_modulus_pa,
-        c.particles.poisson_ratio,
-    ));
-    let resin = b.material(Material::from_shear_modulus(
-        c.wall_material.density_kg_m3,
-        c.wall_material.shear_modulus_pa,
-        c.wall_material.poisson_ratio,
-    ));
+    let (particle, wall) = contact::materials(c);
+    let (glass, resin) = (b.material(particle), b.material(wall));
     // the parts and the pair values as the config gives them, the pair classes mapped
     // to the material pairs (`_pp`: glass on glass, `_pw`: glass on the walls' resin)
     let k = ContactSpec::of(&c.contact)?;
-    b.pair(glass, glass, k.pp)
-        .pair(glass, resin, k.pw.clone())
-        .pair(resin, resin, k.pw);
+    k.set_pairs(
+        |x, y, v| {
+            b.pair(x, y, v);
+        },
+        glass,
+        resin,
+    );
     b.model(k.model);
     let gravity = inclined_gravity(c.trough.inclination_deg);
     b.gravity(gravity);

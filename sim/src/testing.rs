@@ -71,3 +71,10 @@ pub(crate) fn particles(n: usize, seed: u64) -> Particles {
         ii,
     }
 }
+
+/// Every component's bits, vector by vector.
+pub(crate) fn bits(v: &crate::speed::soa::Vec3s) -> Vec<u64> {
+    v.iter()
+        .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+        .collect()
+}

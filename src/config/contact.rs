@@ -19,7 +19,7 @@
 use super::schema::{ContactSection, SimConfig};
 use anyhow::{bail, Result};
 use sim::physics::contact::{registry, Category, ContactModel, ModelSpec, PartChoice, PartParams};
-use sim::physics::material::{Material, MaterialTable, PairValues};
+use sim::physics::material::{Material, MaterialId, MaterialTable, PairValues};
 
 /// The pair classes: the suffix of a per-pair key and what it stands for.
 pub const PAIR_CLASSES: [(&str, &str); 2] = [("pp", "particle-particle"), ("pw", "particle-wall")];
@@ -117,31 +117,46 @@ fn number(v: &toml::Value, field: &str) -> Result<f64> {
     }
 }
 
-/// The materials of a config: the particles' (0) and the walls' (1), with the pair
-/// values of `spec` (particle-particle for 0-0, particle-wall for the pairs with the
-/// wall material).
-pub fn materials(c: &SimConfig, spec: &ContactSpec) -> MaterialTable {
-    let mut t = MaterialTable::default();
-    let particles = t.add(Material::from_shear_modulus(
-        c.particles.density_kg_m3,
-        c.particles.shear_modulus_pa,
-        c.particles.poisson_ratio,
-    ));
-    let walls = t.add(Material::from_shear_modulus(
-        c.wall_material.density_kg_m3,
-        c.wall_material.shear_modulus_pa,
-        c.wall_material.poisson_ratio,
-    ));
-    t.set_pair(particles, particles, spec.pp.clone());
-    t.set_pair(particles, walls, spec.pw.clone());
-    t.set_pair(walls, walls, spec.pw.clone());
-    t
+/// The particles' and the walls' materials of a config.
+pub fn materials(c: &SimConfig) -> (Material, Material) {
+    (
+        Material::from_shear_modulus(
+            c.particles.density_kg_m3,
+            c.particles.shear_modulus_pa,
+            c.particles.poisson_ratio,
+        ),
+        Material::from_shear_modulus(
+            c.wall_material.density_kg_m3,
+            c.wall_material.shear_modulus_pa,
+            c.wall_material.poisson_ratio,
+        ),
+    )
+}
+
+impl ContactSpec {
+    /// Sets the pair values of the particles' (`particles`) and the walls' (`walls`)
+    /// material: particle-particle for the particles with themselves, particle-wall for
+    /// the pairs with the walls' material.
+    pub fn set_pairs(
+        &self,
+        mut set: impl FnMut(MaterialId, MaterialId, PairValues),
+        particles: MaterialId,
+        walls: MaterialId,
+    ) {
+        set(particles, particles, self.pp.clone());
+        set(particles, walls, self.pw.clone());
+        set(walls, walls, self.pw.clone());
+    }
 }
 
 /// Checks the section against the engine's parts: the parts exist and work together,
 /// and each takes its parameters and pair values, within their bounds.
 pub fn check(c: &SimConfig) -> Result<()> {
     let spec = ContactSpec::of(&c.contact)?;
-    ContactModel::build(&spec.model, &materials(c, &spec))?;
+    let (particle, wall) = materials(c);
+    let mut t = MaterialTable::default();
+    let (p, w) = (t.add(particle), t.add(wall));
+    spec.set_pairs(|a, b, v| t.set_pair(a, b, v), p, w);
+    ContactModel::build(&spec.model, &t)?;
     Ok(())
 }

@@ -154,12 +154,7 @@ mod tests {
     use super::*;
     use crate::speed::isa::Isa;
     use crate::speed::soa::Vec3s;
-
-    fn bits(v: &Vec3s) -> Vec<u64> {
-        v.iter()
-            .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
-            .collect()
-    }
+    use crate::testing::bits;
 
     #[test]
     fn kick_all_is_kick_one_bit_for_bit_at_every_width() {

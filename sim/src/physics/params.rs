@@ -121,6 +121,18 @@ pub(crate) fn resolve(
     Ok(Values { values })
 }
 
+/// The model-wide values of a plug-in from what config gives: unknown names refused,
+/// then [`resolve`]d; errors name the field by `field` and the plug-in by `who`.
+pub(crate) fn model_values(
+    who: &str,
+    params: &[Param],
+    given: &PartParams,
+    field: impl Fn(&str) -> String,
+) -> Result<Values, SimError> {
+    refuse_unknown(who, params, given, &field)?;
+    resolve(who, params, Scope::Model, |k| given.get(k).copied(), field)
+}
+
 /// Refuses any model-wide parameter in `given` that `params` does not declare.
 pub(crate) fn refuse_unknown(
     who: &str,

@@ -173,12 +173,7 @@ mod tests {
     use super::*;
     use crate::physics::integrate::kick_one;
     use crate::speed::soa::Vec3s;
-
-    fn bits(v: &Vec3s) -> Vec<u64> {
-        v.iter()
-            .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
-            .collect()
-    }
+    use crate::testing::bits;
 
     #[test]
     fn first_half_is_kick_drift_and_check_bit_for_bit_at_every_width() {

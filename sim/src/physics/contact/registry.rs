@@ -5,7 +5,7 @@
 
 use super::{Category, ContactPart, PartInfo, PartParams, Registered, Scope};
 use crate::error::SimError;
-use crate::physics::params::{refuse_unknown, resolve};
+use crate::physics::params::model_values;
 
 /// A registered part: what it is, and how to make it from checked parameters.
 #[derive(Debug, Clone, Copy)]
@@ -67,15 +67,7 @@ pub fn build(
     let e = find(category, name)?;
     let who = format!("{} '{}'", category.name(), name);
     let field = |k: &str| format!("contact.{}.{k}", category.name());
-    refuse_unknown(&who, e.info.parameters, params, field)?;
-    let values = resolve(
-        &who,
-        e.info.parameters,
-        Scope::Model,
-        |k| params.get(k).copied(),
-        field,
-    )?;
-    (e.make)(&values)
+    (e.make)(&model_values(&who, e.info.parameters, params, field)?)
 }
 
 /// Whether some registered part takes a per-pair value of this name.

@@ -8,7 +8,7 @@ pub mod air_drag;
 
 use crate::error::SimError;
 use crate::hooks::BodyForce;
-use crate::physics::params::{refuse_unknown, resolve, Param, PartParams, Scope, Values};
+use crate::physics::params::{model_values, Param, PartParams, Values};
 
 /// What an effect is, as the registry reads it.
 #[derive(Debug, Clone, Copy)]
@@ -60,20 +60,13 @@ pub fn build(name: &str, params: &PartParams) -> Result<Box<dyn BodyForce>, SimE
     };
     let who = format!("effect '{name}'");
     let field = |k: &str| format!("effects.{name}.{k}");
-    refuse_unknown(&who, e.info.parameters, params, field)?;
-    let values = resolve(
-        &who,
-        e.info.parameters,
-        Scope::Model,
-        |k| params.get(k).copied(),
-        field,
-    )?;
-    (e.make)(&values)
+    (e.make)(&model_values(&who, e.info.parameters, params, field)?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::params::Scope;
 
     #[test]
     fn every_registered_effect_builds_from_its_examples_and_takes_one_line() {
