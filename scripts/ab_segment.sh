@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A/B timing of two vibrotwin builds over one segment of a run, for speed work on this
 # kind of VM, where one binary's time moves by up to 2x within minutes (PERFORMANCE.md,
-# rounds n-q): each round resumes the same checkpoint with both binaries *at the same
+# "Measuring a change on this VM"): each round resumes the same checkpoint with both binaries *at the same
 # time*, one per core (taskset), the cores swapped every round, so that both see the
 # same machine; it prints each round's wall seconds and the median and summed ratio B/A.
 # Both runs must write the same timeseries.csv (a change meant to keep every bit); a
@@ -14,7 +14,7 @@
 #   target/release/vibrotwin sim configs/paper.toml --threads 1 --quiet --stop-at-s 1.3 --out /tmp/seg/c130
 # then e.g. `scripts/ab_segment.sh /tmp/seg/l90 0.92 /tmp/old /tmp/new`. The folder is
 # copied for every run and never written. BIN_B = BIN_A gives the noise of the method
-# (an A/A control; at round q: late fill median 1.007, drive 1.049). One thread only:
+# (an A/A control; late fill median 1.007, drive 1.049 when measured). One thread only:
 # two-thread runs cannot have a core each.
 set -euo pipefail
 

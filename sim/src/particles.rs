@@ -173,11 +173,13 @@ pub(crate) struct WriteView<'a> {
 }
 
 impl<'a> WriteView<'a> {
+    #[inline]
     pub fn len(&self) -> usize {
         self.spin.len()
     }
 
     /// The first `n` particles' view, for as long as this one; `self` keeps the rest.
+    #[inline]
     pub fn take_front(&mut self, n: usize) -> WriteView<'a> {
         WriteView {
             vel: self.vel.take_front(n),
@@ -189,6 +191,7 @@ impl<'a> WriteView<'a> {
     }
 
     /// The view cut into the ranges `bounds[c]..bounds[c + 1]` (from 0 to the end).
+    #[inline]
     pub fn into_chunks(mut self, bounds: &[usize]) -> Vec<WriteView<'a>> {
         bounds
             .windows(2)
@@ -197,6 +200,7 @@ impl<'a> WriteView<'a> {
     }
 
     /// Every view cut to the first `n`, so that each index is checked once.
+    #[inline]
     pub fn cut(&mut self, n: usize) -> WriteView<'_> {
         WriteView {
             vel: self.vel.cut(n),
@@ -210,6 +214,7 @@ impl<'a> WriteView<'a> {
 
 impl Particles {
     /// What a step only reads (the positions among it) and what it writes.
+    #[inline]
     pub(crate) fn views(&mut self) -> (ReadView<'_>, WriteView<'_>) {
         let (pos, mut read, write) = self.split();
         read.pos = pos.into_ref();
@@ -218,12 +223,14 @@ impl Particles {
 
     /// What the first half writes: the positions and the written view, with the inverse
     /// masses and inertias it reads.
+    #[inline]
     pub(crate) fn drift_views(&mut self) -> (Vec3sMut<'_>, WriteView<'_>, &[f64], &[f64]) {
         let (pos, read, write) = self.split();
         (pos, write, read.inv_mass, read.inv_inertia)
     }
 
     /// The positions, the read view without them, and the written view.
+    #[inline]
     fn split(&mut self) -> (Vec3sMut<'_>, ReadView<'_>, WriteView<'_>) {
         let Particles {
             id,

@@ -163,3 +163,51 @@ fn the_refusal_says_what_is_missing_and_who_provides_it() {
         assert!(msg.contains(part), "{part} not in: {msg}");
     }
 }
+
+/// What docs/ARCHITECTURE.md says a new thing takes names files that exist and tests
+/// that exist, so that its edit counts stay true as the code moves.
+#[test]
+fn architecture_md_names_files_and_tests_that_exist() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let doc = std::fs::read_to_string(root.join("docs/ARCHITECTURE.md")).expect("the doc");
+    let start = doc.find("## Where a new thing goes").expect("the section");
+    let section = &doc[start..start + doc[start..][3..].find("\n## ").expect("its end") + 3];
+    // every Rust source of the workspace, for the tests named
+    let mut sources = String::new();
+    let mut dirs = vec![root.join("sim"), root.join("src")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).expect("a folder").flatten() {
+            let p = e.path();
+            if p.is_dir() && !p.ends_with("target") {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                sources.push_str(&std::fs::read_to_string(&p).expect("a source"));
+            }
+        }
+    }
+    let (mut files, mut tests) = (0, 0);
+    for token in section.split('`').skip(1).step_by(2) {
+        if token.starts_with("sim/") || token.starts_with("src/") {
+            // a file to write names its folder; one to edit must exist
+            let path = root.join(token);
+            let there = if token.contains('<') {
+                path.parent().is_some_and(|p| p.is_dir())
+            } else {
+                path.exists()
+            };
+            assert!(there, "ARCHITECTURE.md names {token}, which is not there");
+            files += 1;
+        } else if token.contains('_')
+            && token.len() > 20
+            && token.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':')
+        {
+            let name = token.rsplit("::").next().unwrap_or(token);
+            assert!(
+                sources.contains(&format!("fn {name}(")),
+                "ARCHITECTURE.md names the test {token}, which is not there"
+            );
+            tests += 1;
+        }
+    }
+    assert!(files >= 10 && tests >= 6, "{files} files, {tests} tests");
+}

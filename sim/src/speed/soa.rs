@@ -293,6 +293,7 @@ impl<'a> Vec3sMut<'a> {
     }
 
     /// The same vectors, read-only, for as long as these.
+    #[inline]
     pub fn into_ref(self) -> Vec3sRef<'a> {
         Vec3sRef {
             x: self.x,

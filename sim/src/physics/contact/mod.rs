@@ -168,6 +168,7 @@ impl Contact {
     }
 
     /// The total force on i: the tangential force less the normal force along n.
+    #[inline]
     pub fn force(&self) -> Vec3 {
         self.ft - self.geometry.n * self.fn_total
     }
