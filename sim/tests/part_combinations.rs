@@ -199,7 +199,9 @@ fn architecture_md_names_files_and_tests_that_exist() {
             files += 1;
         } else if token.contains('_')
             && token.len() > 20
-            && token.chars().all(|c| c.is_ascii_lowercase() || c == '_' || c == ':')
+            && token
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c == '_' || c == ':')
         {
             let name = token.rsplit("::").next().unwrap_or(token);
             assert!(

@@ -2,7 +2,7 @@
 //! ranges of particles, one per thread, with bounds on cache lines that follow the threads'
 //! measured times, and each thread's own and foreign pairs.
 
-use crate::stages::contact_history::History;
+use crate::physics::contact::History;
 
 /// How the particles and the pair list are shared among threads, each owning a contiguous
 /// range of particles (chunk c: particles `bounds[c]..bounds[c + 1]`). The list is sorted

@@ -4,10 +4,7 @@
 //! is a linear merge: no hashing, no allocation once warm. Each slot is a fixed-size
 //! array, so moving history to and from a contact is one copy of 64 bytes.
 
-use crate::physics::contact::MAX_HISTORY;
-
-/// One contact's history; a model uses the first `stride` entries.
-pub type History = [f64; MAX_HISTORY];
+use crate::physics::contact::{History, MAX_HISTORY};
 
 /// History of the pairs of the Verlet list, one slot per pair.
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
