@@ -6,15 +6,17 @@
 //! parts exist, which parameters and pair values each takes, and refuses the rest by
 //! field name, so a new part's parameters reach it with no edit here.
 //!
-//!     [contact]
-//!     normal = { model = "hooke", characteristic_velocity_m_s = 0.5 }
-//!     tangential = "none"
-//!     rolling = "type_a"
-//!     cohesion = { model = "sjkr", energy_density_j_per_m3 = 1000.0 }
-//!     restitution_pp = 0.9
-//!     restitution_pw = 0.3
-//!     rolling_friction_pp = 0.03
-//!     rolling_friction_pw = 0.03
+//! ```toml
+//! [contact]
+//! normal = { model = "hooke", characteristic_velocity_m_s = 0.5 }
+//! tangential = "none"
+//! rolling = "type_a"
+//! cohesion = { model = "sjkr", energy_density_j_per_m3 = 1000.0 }
+//! restitution_pp = 0.9
+//! restitution_pw = 0.3
+//! rolling_friction_pp = 0.03
+//! rolling_friction_pw = 0.03
+//! ```
 
 use super::schema::{ContactSection, SimConfig};
 use anyhow::{bail, Result};
