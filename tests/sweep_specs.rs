@@ -19,12 +19,16 @@ fn the_l16_study_sets_the_three_factors_per_row() {
     assert_eq!(p.len(), 16);
     assert_eq!(p[13].id, "run14");
     let c = &p[13].config.contact;
+    let v = |k: &str| c.pairs.get(k).and_then(|v| v.as_float());
     assert_eq!(
-        (c.restitution_pw, c.friction_pp, c.friction_pw),
-        (0.9, 0.9, 0.9)
+        (v("restitution_pw"), v("friction_pp"), v("friction_pw")),
+        (Some(0.9), Some(0.9), Some(0.9))
     );
-    assert_eq!((c.rolling_friction_pp, c.rolling_friction_pw), (0.10, 0.10));
-    assert_eq!(c.restitution_pp, 0.9, "e_pp stays the base's");
+    assert_eq!(
+        (v("rolling_friction_pp"), v("rolling_friction_pw")),
+        (Some(0.10), Some(0.10))
+    );
+    assert_eq!(v("restitution_pp"), Some(0.9), "e_pp stays the base's");
     assert_eq!(p[13].config.time.vibration_s, 10.0);
     assert!(s.points[13]
         .inputs

@@ -460,9 +460,18 @@ fn specs_make_grids_lists_and_csv_rows_with_seeds() {
     let s = Study::load(&csv).expect("loads");
     let pts = s.configs(&[]).expect("configs");
     assert_eq!(pts[1].id, "run2");
-    assert_eq!(pts[1].config.contact.restitution_pw, 0.5);
-    assert_eq!(pts[1].config.contact.friction_pw, 0.7);
-    assert_eq!(pts[1].config.contact.friction_pp, 0.7);
+    assert_eq!(
+        pts[1].config.contact.pairs["restitution_pw"].as_float(),
+        Some(0.5)
+    );
+    assert_eq!(
+        pts[1].config.contact.pairs["friction_pw"].as_float(),
+        Some(0.7)
+    );
+    assert_eq!(
+        pts[1].config.contact.pairs["friction_pp"].as_float(),
+        Some(0.7)
+    );
     assert!(s.points[1].inputs.contains(&("note".into(), "y".into())));
     let bad = write(
         tmp.path(),

@@ -1,11 +1,13 @@
 //! Shared set-ups for the physics tests.
 #![allow(dead_code)]
 
-use sim::contact::ModelSpec;
-use sim::material::{Material, MaterialId, PairCoefficients};
 use sim::particles::NewParticle;
-use sim::timestep::TimeStep;
-use sim::wall::{Plane, Shape, Wall};
+use sim::physics::contact::{registry, ModelSpec, PartChoice, Scope};
+use sim::physics::material::{
+    equivalent_youngs_modulus, Material, MaterialId, PairCoefficients, PairValues,
+};
+use sim::physics::timestep::TimeStep;
+use sim::physics::wall::{Plane, Shape, Wall};
 use sim::{Simulation, SimulationBuilder, Vec3};
 
 pub const R: f64 = 1e-3;
@@ -60,14 +62,18 @@ pub fn sphere(pos: Vec3, vel: Vec3, omega: Vec3, material: MaterialId) -> NewPar
 pub fn static_overlap(sim: &Simulation, g: f64) -> f64 {
     let w = sim.world();
     let p = &w.particles;
-    let e_star = w.materials.params()[w.materials.pair_index(0, 1) as usize].e_star;
+    let (glass, resin) = (w.materials.material(0), w.materials.material(1));
+    let e_star = match (glass, resin) {
+        (Some(a), Some(b)) => equivalent_youngs_modulus(a, b),
+        _ => panic!("materials 0 and 1 are glass and resin"),
+    };
     let f = p.mass[0] * g;
     (3.0 * f / (4.0 * e_star * R.sqrt())).powf(2.0 / 3.0)
 }
 
 pub fn frictionless() -> ModelSpec {
     ModelSpec {
-        normal: "hertz".into(),
+        normal: PartChoice::named("hertz"),
         tangential: None,
         rolling: None,
         cohesion: None,
@@ -86,4 +92,28 @@ pub fn slope(x: &[f64], y: &[f64]) -> f64 {
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
     sxy / sxx
+}
+
+/// The seed paper's three pair values and every other per-pair value a registered part
+/// takes, at its declared example.
+pub fn every_pair_value(c: PairCoefficients) -> PairValues {
+    let mut v = PairValues::from(c);
+    for e in registry::PARTS {
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Pair) {
+            v.values.entry(p.name.to_string()).or_insert(p.example);
+        }
+    }
+    v
+}
+
+/// The registered part `name` of its category, with its model-wide parameters at their
+/// declared examples.
+pub fn example_choice(name: &str) -> PartChoice {
+    let mut c = PartChoice::named(name);
+    if let Some(e) = registry::PARTS.iter().find(|e| e.info.name == name) {
+        for p in e.info.parameters.iter().filter(|p| p.scope == Scope::Model) {
+            c.params.insert(p.name.to_string(), p.example);
+        }
+    }
+    c
 }
