@@ -17,4 +17,5 @@ pub mod record;
 pub mod runner;
 pub mod safety;
 pub mod scenario;
+pub mod sweep;
 pub mod twin;

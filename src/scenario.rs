@@ -2,14 +2,14 @@
 //! into SI units and a [`sim::Simulation`] (materials, the finned trough on a vibrating
 //! body, the inclined gravity, the fill, the discharge sink at the open end).
 
+use crate::config::contact::{self, ContactSpec};
 use crate::config::SimConfig;
 use anyhow::{Context, Result};
-use sim::contact::{ModelSpec, PartParams};
 use sim::insertion::InsertionSpec;
-use sim::material::{Material, PairCoefficients};
-use sim::motion::{Harmonic, HarmonicTerm, Tabulated, WallMotion};
-use sim::timestep::TimeStep;
-use sim::wall::Trough;
+use sim::physics::contact::PartParams;
+use sim::physics::motion::{Harmonic, HarmonicTerm, Tabulated, WallMotion};
+use sim::physics::timestep::TimeStep;
+use sim::physics::wall::Trough;
 use sim::world::Sink;
 use sim::{Simulation, SimulationBuilder, Vec3};
 
@@ -45,10 +45,6 @@ pub fn inclined_gravity(deg: f64) -> Vec3 {
     Vec3::new(-G * th.sin(), 0.0, -G * th.cos())
 }
 
-fn optional(name: &str) -> Option<String> {
-    (name != "none").then(|| name.to_string())
-}
-
 impl Scenario {
     /// Beads discharged so far: past the open end, or fallen off it.
     pub fn discharged(&self) -> usize {
@@ -58,7 +54,6 @@ impl Scenario {
 }
 
 /// Builds the simulation of a validated config.
-
 pub fn build(c: &SimConfig) -> Result<Scenario> {
     let (mut b, glass) = builder(c)?;
     let d = c.particles.diameter_mm * MM;
@@ -99,8 +94,8 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
     let mut sim = b.build().context("building the simulation")?;
     for (k, e) in c.effects.iter().enumerate() {
         let params: PartParams = e.params.clone().into_iter().collect();
-        let effect =
-            sim::effects::build(&e.name, &params).with_context(|| format!("effects[{k}]"))?;
+        let effect = sim::physics::effects::build(&e.name, &params)
+            .with_context(|| format!("effects[{k}]"))?;
         sim.add_body_force(effect);
     }
     Ok(Scenario {
@@ -118,46 +113,21 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
 
 /// Everything of the case but the beads: materials, model, trough, drive, sink, time
 /// step. Returns the builder and the beads' material.
-pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::MaterialId)> {
+pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::material::MaterialId)> {
     let mut b = SimulationBuilder::new();
-    let glass = b.material(Material::from_shear_modulus(
-        c.particles.density_kg_m3,
-        c.particles.shear_modulus_pa,
-        c.particles.poisson_ratio,
-    ));
-    let resin = b.material(Material::from_shear_modulus(
-        c.wall_material.density_kg_m3,
-        c.wall_material.shear_modulus_pa,
-        c.wall_material.poisson_ratio,
-    ));
-    let k = &c.contact;
-    let pw = PairCoefficients {
-        restitution: k.restitution_pw,
-        friction: k.friction_pw,
-        rolling_friction: k.rolling_friction_pw,
-    };
-    b.pair(
-        glass,
-        glass,
-        PairCoefficients {
-            restitution: k.restitution_pp,
-            friction: k.friction_pp,
-            rolling_friction: k.rolling_friction_pp,
+    let (particle, wall) = contact::materials(c);
+    let (glass, resin) = (b.material(particle), b.material(wall));
+    // the parts and the pair values as the config gives them, the pair classes mapped
+    // to the material pairs (`_pp`: glass on glass, `_pw`: glass on the walls' resin)
+    let k = ContactSpec::of(&c.contact)?;
+    k.set_pairs(
+        |x, y, v| {
+            b.pair(x, y, v);
         },
-    )
-    .pair(glass, resin, pw)
-    .pair(resin, resin, pw);
-    b.model(ModelSpec {
-        normal: k.normal.clone(),
-        tangential: optional(&k.tangential),
-        rolling: optional(&k.rolling),
-        cohesion: k.cohesion.as_ref().map(|co| {
-            (
-                co.model.clone(),
-                co.params.clone().into_iter().collect::<PartParams>(),
-            )
-        }),
-    });
+        glass,
+        resin,
+    );
+    b.model(k.model);
     let gravity = inclined_gravity(c.trough.inclination_deg);
     b.gravity(gravity);
 
@@ -177,11 +147,11 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
                 .into_iter()
                 .map(|t| t.map(|v| Vec3::new(v[0], v[1], v[2])))
                 .collect();
-            let mesh = sim::wall::Mesh::new(tris, c.particles.diameter_mm * MM)
+            let mesh = sim::physics::wall::Mesh::new(tris, c.particles.diameter_mm * MM)
                 .with_context(|| format!("trough.mesh_stl = {path}"))?;
-            b.wall(sim::wall::Wall {
+            b.wall(sim::physics::wall::Wall {
                 name: "trough_mesh".into(),
-                shape: sim::wall::Shape::Mesh(mesh),
+                shape: sim::physics::wall::Shape::Mesh(mesh),
                 material: resin,
                 body,
             });
@@ -201,7 +171,6 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::material::Mater
         axis: -Vec3::z(),
         beyond: FALL_DEPTH - 0.5 * c.particles.diameter_mm * MM,
     });
-
 
     b.time_step(match (c.time.dt_s, c.time.rayleigh_fraction) {
         (Some(dt), _) => TimeStep::Fixed(dt),

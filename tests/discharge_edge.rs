@@ -34,7 +34,11 @@ fn a_bead_that_drops_off_the_edge_is_discharged_not_lost_under_the_trough() {
         p.vel.set(0, sim::Vec3::zeros());
     }
     sc.sim.run_until(0.1).expect("fall");
-    assert_eq!(sc.sim.world().particles.len(), 0, "the bead is still in the world");
+    assert_eq!(
+        sc.sim.world().particles.len(),
+        0,
+        "the bead is still in the world"
+    );
     assert_eq!(sc.discharged(), 1);
     assert_eq!(sc.sim.world().removed_by(sc.fall_sink), 1);
 }

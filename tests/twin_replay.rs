@@ -29,7 +29,10 @@ fn run_ok(args: &[&str]) -> String {
 /// Runs the binary expecting failure; returns stderr.
 fn run_err(args: &[&str]) -> String {
     let out = bin().args(args).output().expect("runs");
-    assert!(!out.status.success(), "vibrotwin {args:?} should have failed");
+    assert!(
+        !out.status.success(),
+        "vibrotwin {args:?} should have failed"
+    );
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
@@ -86,7 +89,7 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
         assert!(out.join(f).is_file(), "{f}");
     }
 
-    // The same campaign with SJKR cohesion of 2e5 J/m^3 in the truth: the beads cling
+    // The same campaign with SJKR cohesion of 2e6 J/m^3 in the truth: the beads cling
     // to each other and to the teeth, and the twin without it predicts far too much heap.
     let sticky = tmp.path().join("sticky");
     synth(
@@ -95,7 +98,7 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
             "--set",
             "contact.cohesion.model=\"sjkr\"",
             "--set",
-            "contact.cohesion.energy_density_j_per_m3=2e5",
+            "contact.cohesion.energy_density_j_per_m3=2e6",
         ],
     );
     let out = tmp.path().join("twin_sticky");

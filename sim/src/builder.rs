@@ -1,16 +1,17 @@
 //! Builds a [`Simulation`] from parts, checking everything once: materials and pairs,
 //! the contact model, the time step against the Rayleigh time, insertion regions.
 
-use crate::contact::{ContactModel, ModelSpec};
 use crate::error::SimError;
 use crate::insertion::{Inserter, InsertionSpec};
-use crate::material::{Material, MaterialId, MaterialTable, PairCoefficients};
-use crate::motion::{Fixed, WallMotion};
 use crate::particles::{NewParticle, Particles};
-use crate::sanity::Limits;
+use crate::physics::contact::{ContactModel, ModelSpec};
+use crate::physics::material::{Material, MaterialId, MaterialTable, PairValues};
+use crate::physics::motion::{Fixed, WallMotion};
+use crate::physics::timestep::{self, ResolvedStep, TimeStep};
+use crate::physics::wall::Wall;
 use crate::simulation::Simulation;
-use crate::timestep::{self, ResolvedStep, TimeStep};
-use crate::wall::Wall;
+use crate::speed::floor_lists::WallLists;
+use crate::stages::state_check::Limits;
 use crate::world::{Sink, WallBody, World};
 use crate::Vec3;
 
@@ -30,7 +31,7 @@ pub struct SimulationBuilder {
     parallel_min: Option<usize>,
     fused: bool,
     spatial_sort: bool,
-    wall_lists: crate::wall_list::WallLists,
+    wall_lists: WallLists,
     limits: Limits,
 }
 
@@ -63,7 +64,7 @@ impl SimulationBuilder {
             parallel_min: None,
             fused: true,
             spatial_sort: true,
-            wall_lists: crate::wall_list::WallLists::Auto,
+            wall_lists: WallLists::Auto,
             limits: Limits::default(),
         }
     }
@@ -72,8 +73,11 @@ impl SimulationBuilder {
         self.materials.add(m)
     }
 
-    pub fn pair(&mut self, a: MaterialId, b: MaterialId, c: PairCoefficients) -> &mut Self {
-        self.materials.set_pair(a, b, c);
+    /// Sets the values of a material pair (restitution, friction, ...: what the model's
+    /// parts take per pair; a [`crate::physics::material::PairCoefficients`] gives the
+    /// seed paper's three).
+    pub fn pair(&mut self, a: MaterialId, b: MaterialId, v: impl Into<PairValues>) -> &mut Self {
+        self.materials.set_pair(a, b, v);
         self
     }
 
@@ -139,41 +143,42 @@ impl SimulationBuilder {
         self
     }
 
-    /// Beds of at least `n` beads are split among the threads (default
+    /// Beds of at least `n` particles are split among the threads (default
     /// [`PARALLEL_MIN_PARTICLES`]); smaller ones step on one. A small value here splits
     /// beds too small to pay for it (tests of the parallel path). Results do not depend
     /// on it.
     ///
     /// [`PARALLEL_MIN_PARTICLES`]: crate::simulation::PARALLEL_MIN_PARTICLES
-    pub fn parallel_min_beads(&mut self, n: usize) -> &mut Self {
+    pub fn parallel_min_particles(&mut self, n: usize) -> &mut Self {
         self.parallel_min = Some(n);
         self
     }
 
-    /// Whether to take the engine's short cuts (default): a fused kernel for a model
-    /// that has one, looking only at the walls a bead can reach, and not testing pairs
-    /// too far apart to touch yet ([`crate::pair_wake`]). Off, every model runs part by
-    /// part, every wall is asked about every bead and every listed pair is tested.
-    /// Results are the same bits either way; this is for checking that, and for
+    /// Whether to take the engine's short cuts (default): a fused kernel for a model that
+    /// has one, looking only at the walls a particle can reach, and not testing pairs too
+    /// far apart to touch yet ([`crate::speed::sleeping_pairs`]). Off, every model runs
+    /// part by part, every wall is asked about every particle and every listed pair is
+    /// tested. Results are the same bits either way; this is for checking that, and for
     /// profiling.
     pub fn short_cuts(&mut self, on: bool) -> &mut Self {
         self.fused = on;
         self
     }
 
-    /// When to test sawtooth floors through per-bead segment lists (default: where few
-    /// beads near a floor touch it; see [`crate::wall_list::WallLists`]). Results are
-    /// the same bits either way; this is for checking that, and for profiling.
-    pub fn wall_lists(&mut self, mode: crate::wall_list::WallLists) -> &mut Self {
+    /// When to test sawtooth floors through per-particle segment lists (default: where
+    /// few particles near a floor touch it; see
+    /// [`crate::speed::floor_lists::WallLists`]). Results are the same bits either way;
+    /// this is for checking that, and for profiling.
+    pub fn wall_lists(&mut self, mode: WallLists) -> &mut Self {
         self.wall_lists = mode;
         self
     }
 
-    /// Whether to renumber the beads in space order at each neighbour-list rebuild
-    /// (default on; see [`crate::reorder`]). It changes the order forces are summed in,
-    /// so results differ from an unsorted run in the last bits; it is the same on any
-    /// number of threads and across a resume either way. A model with a part that cannot
-    /// mirror its history is never renumbered.
+    /// Whether to renumber the particles in space order at each neighbour-list rebuild
+    /// (default on; see [`crate::speed::reorder`]). It changes the order forces are
+    /// summed in, so results differ from an unsorted run in the last bits; it is the same
+    /// on any number of threads and across a resume either way. A model with a part that
+    /// cannot mirror its history is never renumbered.
     pub fn spatial_sort(&mut self, on: bool) -> &mut Self {
         self.spatial_sort = on;
         self
@@ -186,9 +191,8 @@ impl SimulationBuilder {
 
     /// Checks everything and builds the simulation.
     pub fn build(self) -> Result<Simulation, SimError> {
-        let mut materials = self.materials;
-        materials.finalize()?;
-        let mut model = ContactModel::from_spec(&self.model)?;
+        let materials = self.materials;
+        let mut model = ContactModel::build(&self.model, &materials)?;
         if !self.fused {
             model = model.unfused();
         }

@@ -5,6 +5,7 @@ pub mod compare;
 pub mod devices;
 pub mod perf;
 pub mod sim;
+pub mod sweep;
 pub mod synth;
 pub mod twin;
 
@@ -34,6 +35,8 @@ pub enum Command {
     Twin(twin::TwinCmd),
     /// Write a synthetic campaign of run records from a DEM truth model and sensor models.
     Synth(synth::SynthCmd),
+    /// Many runs at once: a study spec on every core or on Slurm, cached and resumable.
+    Sweep(sweep::SweepCmd),
 }
 
 impl Cli {
@@ -47,6 +50,7 @@ impl Cli {
             Command::Bench(a) => a.run(),
             Command::Twin(c) => c.run(),
             Command::Synth(c) => c.run(),
+            Command::Sweep(c) => c.run(),
         }
     }
 }

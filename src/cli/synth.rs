@@ -54,10 +54,19 @@ impl SynthCmd {
             spec.campaign.name
         );
         let base = self.spec.parent().unwrap_or(std::path::Path::new("."));
-        let truth_dir = self.truth_dir.clone().unwrap_or_else(|| {
-            base.join(spec.campaign.truth_dir.as_deref().unwrap_or("."))
-        });
-        let dirs = synthesise(&spec, &truth, &truth_dir, &self.out, jobs, !self.quiet, &stop)?;
+        let truth_dir = self
+            .truth_dir
+            .clone()
+            .unwrap_or_else(|| base.join(spec.campaign.truth_dir.as_deref().unwrap_or(".")));
+        let dirs = synthesise(
+            &spec,
+            &truth,
+            &truth_dir,
+            &self.out,
+            jobs,
+            !self.quiet,
+            &stop,
+        )?;
 
         for d in &dirs {
             println!("wrote {}", d.display());

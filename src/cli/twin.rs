@@ -49,7 +49,10 @@ impl TwinCmd {
             anyhow::bail!("--max-gap-s {}: must be a positive number", self.max_gap_s);
         }
         if !(self.laser_lag_s.is_finite() && self.laser_lag_s >= 0.0) {
-            anyhow::bail!("--laser-lag-s {}: must be zero or positive", self.laser_lag_s);
+            anyhow::bail!(
+                "--laser-lag-s {}: must be zero or positive",
+                self.laser_lag_s
+            );
         }
         let model = ModelFile::load(self.model.as_deref(), &self.set)?;
         let dirs = replay::find_runs(&self.runs)?;

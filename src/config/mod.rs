@@ -5,10 +5,13 @@
 //! Command-line overrides (`--set drive.amplitude_mm=0.25`) are applied to the TOML tree
 //! before parsing, so they are validated exactly like the file.
 
+pub mod contact;
+mod inputs;
 mod overrides;
 mod schema;
 mod validate;
 
+pub use inputs::{input_files, InputFile};
 pub use overrides::apply_override;
 pub use schema::*;
 pub use validate::validate;

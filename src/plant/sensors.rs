@@ -108,7 +108,11 @@ pub fn check(prefix: &str, fields: &[(&str, f64, bool)]) -> anyhow::Result<()> {
         if !ok {
             anyhow::bail!(
                 "{prefix}.{name} = {v}: must be {}",
-                if strictly { "positive" } else { "zero or positive" }
+                if strictly {
+                    "positive"
+                } else {
+                    "zero or positive"
+                }
             );
         }
     }

@@ -6,7 +6,7 @@
 
 use super::motion::{MotionSpec, TrueMotion};
 use super::sensors::{HeapGauge, Laser};
-use crate::record::run_toml::{Drive, Fill, RunInfo, RunToml, Sensor, Silo, Trough, FORMAT};
+use crate::record::run_toml::{Drive, Fill, RunInfo, RunToml, Sensor, Silo, Trough};
 use crate::twin::model::ModelFile;
 use crate::twin::motion_file::{self, MotionNodes};
 use crate::twin::report::write_whole;
@@ -115,7 +115,10 @@ impl CampaignSpec {
             )?;
         }
         if !(self.campaign.tail_s.is_finite() && self.campaign.tail_s >= 0.0) {
-            bail!("campaign.tail_s = {}: must be zero or positive", self.campaign.tail_s);
+            bail!(
+                "campaign.tail_s = {}: must be zero or positive",
+                self.campaign.tail_s
+            );
         }
         self.motion.check("motion")?;
         self.laser.check("laser")?;
@@ -126,9 +129,8 @@ impl CampaignSpec {
     /// The `run.toml` of point `k`.
     fn run_toml(&self, k: usize) -> RunToml {
         let p = &self.runs[k];
-        RunToml {
-            format: FORMAT.into(),
-            run: RunInfo {
+        let mut r = RunToml::new(
+            RunInfo {
                 id: p.id.clone(),
                 notes: format!(
                     "synthetic ({}): {}{}",
@@ -141,22 +143,23 @@ impl CampaignSpec {
                     }
                 ),
             },
-            drive: Drive {
+            Drive {
                 amplitude_mm: p.amplitude_mm,
                 frequency_hz: p.frequency_hz,
             },
-            trough: self.trough.clone(),
-            fill: self.fill.clone(),
-            silo: self.silo.clone(),
-            sensor: Some(Sensor {
-                displacement_time_constant_s: self
-                    .laser
-                    .recorded_time_constant_s
-                    .unwrap_or(self.laser.time_constant_s),
-                displacement_gain: self.laser.recorded_gain.unwrap_or(self.laser.gain),
-                heap_interval_s: 1.0 / self.heap_gauge.rate_hz,
-            }),
-        }
+            self.trough.clone(),
+            self.fill.clone(),
+            self.silo.clone(),
+        );
+        r.sensor = Some(Sensor {
+            displacement_time_constant_s: self
+                .laser
+                .recorded_time_constant_s
+                .unwrap_or(self.laser.time_constant_s),
+            displacement_gain: self.laser.recorded_gain.unwrap_or(self.laser.gain),
+            heap_interval_s: 1.0 / self.heap_gauge.rate_hz,
+        });
+        r
     }
 }
 
@@ -213,9 +216,10 @@ pub fn synthesise(
             continue;
         }
         let dir = scratch.join(&p.id);
-        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let motion_path = std::path::absolute(dir.join("true_motion.csv"))
-            .context("the output folder's path")?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let motion_path =
+            std::path::absolute(dir.join("true_motion.csv")).context("the output folder's path")?;
         motion_file::write(&motion_path, &tabulate(&m, off))?;
         let run = spec.run_toml(k);
         let cfg = crate::twin::case::config(
@@ -256,7 +260,11 @@ pub fn synthesise(
         .enumerate()
         .zip(all.into_iter().zip(&motions))
     {
-        let t: Vec<f64> = rows.iter().filter(|r| r.t_s >= -1e-9).map(|r| r.t_s).collect();
+        let t: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.t_s >= -1e-9)
+            .map(|r| r.t_s)
+            .collect();
         let h: Vec<f64> = rows
             .iter()
             .filter(|r| r.t_s >= -1e-9)

@@ -90,6 +90,9 @@ pub struct Measure {
     pub dof: f64,
     pub p: Option<f64>,
     pub differs: bool,
+    /// Why a measure with no z differs: one curve defines it and the other cannot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 /// A run's comparison.
@@ -329,6 +332,21 @@ pub fn finish(r: &RawComparison, spread: &[Option<Spread>; 5]) -> Comparison {
                 _ => None,
             };
             let p = z.map(|z| two_sided_p(z, dof_eff));
+            // A curve that never rose (or never reached the level) against one that
+            // always did: no z to give, but not in agreement either.
+            let all_seeds = !v.is_empty() && v.len() == r.seeds.len();
+            let none_seeds = v.is_empty() && !r.seeds.is_empty();
+            let note = match (k, measured, all_seeds, none_seeds) {
+                (0..=2, None, true, _) => Some(format!(
+                    "the measured curve has no {} and every seed's has",
+                    MEASURES[k]
+                )),
+                (0..=2, Some(_), _, true) => Some(format!(
+                    "the measured curve has a {} and no seed's has",
+                    MEASURES[k]
+                )),
+                _ => None,
+            };
             Measure {
                 name: MEASURES[k],
                 measured,
@@ -343,8 +361,10 @@ pub fn finish(r: &RawComparison, spread: &[Option<Spread>; 5]) -> Comparison {
                 z,
                 dof: dof_eff,
                 p,
-                differs: p.is_some_and(|p| p < P_DIFFERS),
+                differs: p.is_some_and(|p| p < P_DIFFERS) || note.is_some(),
+                note,
             }
+
         })
         .collect();
     let differs_at: Vec<&'static str> = measures

@@ -158,7 +158,7 @@ mod tests {
         let h = t
             .iter()
             .map(|&t| {
-                ((t - 0.8).max(0.0)).min(4.0) + if noise > 0.0 { n.sample(&mut rng) } else { 0.0 }
+                (t - 0.8).clamp(0.0, 4.0) + if noise > 0.0 { n.sample(&mut rng) } else { 0.0 }
             })
             .collect();
         (t, h)

@@ -208,6 +208,8 @@ impl ModelFile {
     }
 
     fn check(&self) -> Result<()> {
+        // the contact set is refused here, by field, rather than when a case is built
+        crate::config::contact::ContactSpec::of(&self.contact)?;
         let t = &self.twin;
         let positive = [
             ("twin.pour_rate_per_s", t.pour_rate_per_s),
@@ -236,7 +238,10 @@ impl ModelFile {
             ("twin.spread_prior.rc_relative", p.rc_relative),
             ("twin.spread_prior.startup_s", p.startup_s),
             ("twin.spread_prior.t90_s", p.t90_s),
-            ("twin.spread_prior.final_height_relative", p.final_height_relative),
+            (
+                "twin.spread_prior.final_height_relative",
+                p.final_height_relative,
+            ),
             ("twin.spread_prior.rmse_mm", p.rmse_mm),
             ("twin.spread_prior.dof", p.dof),
         ];
@@ -262,9 +267,10 @@ mod tests {
     #[test]
     fn the_built_in_model_is_the_papers_calibrated_set() {
         let m = ModelFile::load(None, &[]).expect("parses");
-        assert_eq!(m.contact.restitution_pw, 0.3);
-        assert_eq!(m.contact.friction_pp, 0.8);
-        assert_eq!(m.contact.rolling_friction_pw, 0.03);
+        let v = |k: &str| m.contact.pairs.get(k).and_then(|v| v.as_float());
+        assert_eq!(v("restitution_pw"), Some(0.3));
+        assert_eq!(v("friction_pp"), Some(0.8));
+        assert_eq!(v("rolling_friction_pw"), Some(0.03));
         assert_eq!(m.particles.shear_modulus_pa, 5.0e7);
         assert_eq!(m.twin.seeds, 3);
     }
@@ -272,7 +278,18 @@ mod tests {
     #[test]
     fn overrides_and_bad_keys_are_named() {
         let m = ModelFile::load(None, &["contact.friction_pp=0.5".into()]).expect("override");
-        assert_eq!(m.contact.friction_pp, 0.5);
+        assert_eq!(
+            m.contact
+                .pairs
+                .get("friction_pp")
+                .and_then(|v| v.as_float()),
+            Some(0.5)
+        );
+        let err = format!(
+            "{:#}",
+            ModelFile::load(None, &["contact.tangential=\"slip\"".into()]).expect_err("part")
+        );
+        assert!(err.contains("slip"), "{err}");
         let err = format!(
             "{:#}",
             ModelFile::load(None, &["twin.seeds=0".into()]).expect_err("zero seeds")

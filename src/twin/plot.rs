@@ -20,14 +20,13 @@ pub fn run_png(path: &Path, twin: &RunTwin, recon: &Reconstruction) -> Result<()
     root.fill(&WHITE).map_err(err(path))?;
     let (top, bottom) = root.split_vertically(560);
     let t_max = b.t.last().copied().unwrap_or(1.0).max(1e-3);
-    let h_max = b
-        .hi
-        .iter()
-        .chain(&b.measured)
-        .copied()
-        .fold(0.0f64, f64::max)
-        .max(1e-3)
-        * 1.08;
+    let h_max =
+        b.hi.iter()
+            .chain(&b.measured)
+            .copied()
+            .fold(0.0f64, f64::max)
+            .max(1e-3)
+            * 1.08;
     let c = &twin.comparison;
     let title = format!(
         "{}: A {:.3} mm, f {:.1} Hz, {} seeds, {}",
@@ -47,18 +46,19 @@ pub fn run_png(path: &Path, twin: &RunTwin, recon: &Reconstruction) -> Result<()
         .label_style((FONT, 14))
         .draw()
         .map_err(err(path))?;
-    let band: Vec<(f64, f64)> = b
-        .t
-        .iter()
-        .zip(&b.hi)
-        .map(|(t, h)| (*t, *h))
-        .chain(b.t.iter().zip(&b.lo).rev().map(|(t, l)| (*t, l.max(0.0))))
-        .collect();
+    let band: Vec<(f64, f64)> =
+        b.t.iter()
+            .zip(&b.hi)
+            .map(|(t, h)| (*t, *h))
+            .chain(b.t.iter().zip(&b.lo).rev().map(|(t, l)| (*t, l.max(0.0))))
+            .collect();
     chart
         .draw_series(std::iter::once(Polygon::new(band, PREDICTED.mix(0.18))))
         .map_err(err(path))?
         .label("predicted band (new packing, ±2σ)")
-        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], PREDICTED.mix(0.3).filled()));
+        .legend(|(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 18, y + 5)], PREDICTED.mix(0.3).filled())
+        });
     chart
         .draw_series(LineSeries::new(
             b.t.iter().zip(&b.mean).map(|(t, h)| (*t, *h)),
@@ -92,7 +92,9 @@ pub fn run_png(path: &Path, twin: &RunTwin, recon: &Reconstruction) -> Result<()
                         rc.sigma,
                         rc.z.map_or("-".into(), |z| format!("{z:.1}"))
                     ))
-                    .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+                    .legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(2))
+                    });
             }
         }
     }
@@ -138,7 +140,10 @@ pub fn run_png(path: &Path, twin: &RunTwin, recon: &Reconstruction) -> Result<()
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(2)));
     lower
         .draw_series(LineSeries::new(
-            [(0.0, twin.drive_amplitude_mm), (t_max, twin.drive_amplitude_mm)],
+            [
+                (0.0, twin.drive_amplitude_mm),
+                (t_max, twin.drive_amplitude_mm),
+            ],
             RGBColor(120, 120, 120).stroke_width(1),
         ))
         .map_err(err(path))?
@@ -159,7 +164,9 @@ pub fn run_png(path: &Path, twin: &RunTwin, recon: &Reconstruction) -> Result<()
 /// `campaign.png`: R_c measured and predicted (±2σ) against the drive's Γ.
 pub fn campaign_png(path: &Path, runs: &[RunTwin]) -> Result<()> {
     fonts()?;
-    let pts: Vec<(f64, Option<f64>, Option<(f64, f64)>, &str)> = runs
+    // (Γ, measured R_c, predicted R_c and its 2σ, run id)
+    type Point<'a> = (f64, Option<f64>, Option<(f64, f64)>, &'a str);
+    let pts: Vec<Point> = runs
         .iter()
         .map(|r| {
             let g = super::report::gamma(r.drive_amplitude_mm, r.drive_frequency_hz);
@@ -207,10 +214,9 @@ pub fn campaign_png(path: &Path, runs: &[RunTwin]) -> Result<()> {
         .label("predicted (±2σ)")
         .legend(|(x, y)| Circle::new((x + 9, y), 4, PREDICTED.filled()));
     chart
-        .draw_series(
-            pts.iter()
-                .filter_map(|p| p.1.map(|m| Circle::new((p.0 - 0.01 * pad, m), 5, MEASURED.filled()))),
-        )
+        .draw_series(pts.iter().filter_map(|p| {
+            p.1.map(|m| Circle::new((p.0 - 0.01 * pad, m), 5, MEASURED.filled()))
+        }))
         .map_err(err(path))?
         .label("measured")
         .legend(|(x, y)| Circle::new((x + 9, y), 5, MEASURED.filled()));

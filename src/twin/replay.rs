@@ -92,7 +92,10 @@ fn spans(record: &RunRecord) -> Result<((f64, f64), f64)> {
 }
 
 /// The sensor response of a record: its own `[sensor]`, or the default.
-fn sensor_of(record: &RunRecord, default: Option<SensorResponse>) -> (SensorResponse, &'static str) {
+fn sensor_of(
+    record: &RunRecord,
+    default: Option<SensorResponse>,
+) -> (SensorResponse, &'static str) {
     match (&record.run.sensor, default) {
         (Some(s), _) => (
             SensorResponse {
@@ -114,7 +117,10 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
     let mut ids: Vec<&str> = records.iter().map(|r| r.run.run.id.as_str()).collect();
     ids.sort_unstable();
     if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-        bail!("two runs of the campaign have the id '{}': run ids must be unique", w[0]);
+        bail!(
+            "two runs of the campaign have the id '{}': run ids must be unique",
+            w[0]
+        );
     }
     if opts.seeds == 0 {
         bail!("--seeds must be at least 1");
@@ -135,8 +141,8 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
         )
         .with_context(|| format!("{}: the trough's motion", rec.dir.display()))?;
         let dir = opts.out.join(&rec.run.run.id);
-        let motion_path = std::path::absolute(dir.join("wall_motion.csv"))
-            .context("the output folder's path")?;
+        let motion_path =
+            std::path::absolute(dir.join("wall_motion.csv")).context("the output folder's path")?;
         let configs: Vec<_> = seeds
             .iter()
             .map(|&s| {
@@ -176,7 +182,11 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
                 .next()
                 .unwrap_or_else(|| Err(anyhow::anyhow!("missing DEM run")))?;
             curves.push(Curve {
-                t: rows.iter().filter(|r| r.t_s >= -1e-9).map(|r| r.t_s).collect(),
+                t: rows
+                    .iter()
+                    .filter(|r| r.t_s >= -1e-9)
+                    .map(|r| r.t_s)
+                    .collect(),
                 h: rows
                     .iter()
                     .filter(|r| r.t_s >= -1e-9)
@@ -188,7 +198,11 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
             t: rec.heap.iter().map(|h| h.0).collect(),
             h: rec.heap.iter().map(|h| h.1).collect(),
         };
-        raws.push(compare::compare_run(&measured, &curves, case::full_heap_mm(rec)));
+        raws.push(compare::compare_run(
+            &measured,
+            &curves,
+            case::full_heap_mm(rec),
+        ));
     }
     let prior = prior_of(&opts.model, records);
     let spread = compare::pool(&raws.iter().collect::<Vec<_>>(), &prior);

@@ -98,7 +98,12 @@ pub fn write_campaign(out: &Path, runs: &[RunTwin]) -> Result<()> {
             opt(rc.as_ref().and_then(|m| m.measured), 4),
             opt(rc.as_ref().and_then(|m| m.predicted), 4),
             opt(rc.as_ref().map(|m| m.sigma), 4),
-            opt(rc.as_ref().and_then(|m| m.relative_error).map(|e| 100.0 * e), 1) + " %",
+            opt(
+                rc.as_ref()
+                    .and_then(|m| m.relative_error)
+                    .map(|e| 100.0 * e),
+                1
+            ) + " %",
             opt(rc.as_ref().and_then(|m| m.z), 2),
             pair(&st, 2),
             pair(&fi, 2),
