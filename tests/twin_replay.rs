@@ -7,8 +7,21 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The DEM runs' cache of this test binary: its own, emptied when the binary starts, so
+/// that a user's cache neither feeds the tests nor grows from them, and every run is run.
+fn cache() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("twin_replay_cache");
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    })
+}
+
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_vibrotwin"));
+    c.env("VIBROTWIN_SWEEP_CACHE", cache());
+    c
 }
 
 fn root() -> PathBuf {

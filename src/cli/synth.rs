@@ -26,6 +26,10 @@ pub struct SynthCmd {
     /// `campaign.truth_dir`, relative to the spec file).
     #[arg(long)]
     pub truth_dir: Option<PathBuf>,
+    /// Run cache (default: the sweep's: $VIBROTWIN_SWEEP_CACHE, else
+    /// ~/.cache/vibrotwin/sweep).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -58,15 +62,16 @@ impl SynthCmd {
             .truth_dir
             .clone()
             .unwrap_or_else(|| base.join(spec.campaign.truth_dir.as_deref().unwrap_or(".")));
-        let dirs = synthesise(
-            &spec,
-            &truth,
-            &truth_dir,
-            &self.out,
+        let dem = crate::twin::runs::DemOptions {
             jobs,
-            !self.quiet,
-            &stop,
-        )?;
+            cache_dir: match &self.cache {
+                Some(c) => c.clone(),
+                None => crate::cli::sweep::default_cache()?,
+            },
+            progress: !self.quiet,
+            stop,
+        };
+        let dirs = synthesise(&spec, &truth, &truth_dir, &self.out, &dem)?;
 
         for d in &dirs {
             println!("wrote {}", d.display());

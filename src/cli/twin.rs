@@ -38,6 +38,10 @@ pub struct TwinCmd {
     /// (the HG-C1030's response time as the bench sets it: docs/BENCH.md).
     #[arg(long, default_value_t = 1.5e-3)]
     pub laser_lag_s: f64,
+    /// Run cache (default: the sweep's: $VIBROTWIN_SWEEP_CACHE, else
+    /// ~/.cache/vibrotwin/sweep); a replay reruns nothing that is in it.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -95,7 +99,6 @@ impl TwinCmd {
             model,
             seeds,
             out: self.out.clone(),
-            jobs,
             motion: Settings {
                 max_gap_s: self.max_gap_s,
                 ..Settings::default()
@@ -104,9 +107,17 @@ impl TwinCmd {
                 time_constant_s: self.laser_lag_s,
                 gain: 1.0,
             }),
-            progress: !self.quiet,
-            stop,
+            dem: crate::twin::runs::DemOptions {
+                jobs,
+                cache_dir: match &self.cache {
+                    Some(c) => c.clone(),
+                    None => crate::cli::sweep::default_cache()?,
+                },
+                progress: !self.quiet,
+                stop,
+            },
         };
+
         let started = std::time::Instant::now();
         let twins = replay::replay(&records, &opts)?;
         println!(

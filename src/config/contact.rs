@@ -154,8 +154,13 @@ impl ContactSpec {
 /// Checks the section against the engine's parts: the parts exist and work together,
 /// and each takes its parameters and pair values, within their bounds.
 pub fn check(c: &SimConfig) -> Result<()> {
-    let spec = ContactSpec::of(&c.contact)?;
     let (particle, wall) = materials(c);
+    check_section(&c.contact, particle, wall)
+}
+
+/// [`check`] for a `[contact]` section and the two materials it joins.
+pub fn check_section(c: &ContactSection, particle: Material, wall: Material) -> Result<()> {
+    let spec = ContactSpec::of(c)?;
     let mut t = MaterialTable::default();
     let (p, w) = (t.add(particle), t.add(wall));
     spec.set_pairs(|a, b, v| t.set_pair(a, b, v), p, w);

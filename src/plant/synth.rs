@@ -10,13 +10,11 @@ use crate::record::run_toml::{Drive, Fill, RunInfo, RunToml, Sensor, Silo, Troug
 use crate::twin::model::ModelFile;
 use crate::twin::motion_file::{self, MotionNodes};
 use crate::twin::report::write_whole;
-use crate::twin::runs::{self, DemRun};
+use crate::twin::runs::{self, DemOptions};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 /// A synthetic campaign's spec.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -180,9 +178,7 @@ pub fn synthesise(
     truth: &ModelFile,
     truth_dir: &Path,
     out: &Path,
-    jobs: usize,
-    progress: bool,
-    stop: &Arc<AtomicBool>,
+    dem_opts: &DemOptions,
 ) -> Result<Vec<PathBuf>> {
     for p in &spec.runs {
         if out.join(&p.id).exists() {
@@ -230,29 +226,21 @@ pub fn synthesise(
             plant_seed(spec.campaign.seed, k),
             t_end,
         )?;
-        dem.push(DemRun {
-            id: format!("plant {}", p.id),
-            config: cfg,
-            out: dir.join("dem"),
-        });
+        dem.push((format!("plant_{}", p.id), cfg));
         motions.push(m);
     }
-    let mut results = runs::run_all(&dem, jobs, progress, stop).into_iter();
     // Records are written only when every run has made its truth: a campaign is whole.
+    let made = runs::run_all(dem, dem_opts);
+    std::fs::remove_dir_all(&scratch).ok();
+    let mut made = made.context("no record written")?.into_iter();
     let mut all = Vec::new();
-    let mut failed = Vec::new();
     for g in given {
-        match g.map(Ok).or_else(|| results.next()) {
-            Some(Ok(rows)) => all.push(rows),
-            Some(Err(e)) => failed.push(format!("{e:#}")),
-            None => failed.push("a DEM run was not made".into()),
+        match g.or_else(|| made.next().map(|(rows, _)| rows)) {
+            Some(rows) => all.push(rows),
+            None => bail!("no record written: a DEM run was not made"),
         }
     }
 
-    if !failed.is_empty() {
-        std::fs::remove_dir_all(&scratch).ok();
-        bail!("no record written: {}", failed.join("; "));
-    }
     let mut written = Vec::new();
     for ((k, p), (rows, m)) in spec
         .runs
@@ -289,7 +277,6 @@ pub fn synthesise(
         )?;
         written.push(dir);
     }
-    std::fs::remove_dir_all(&scratch).ok();
     Ok(written)
 }
 

@@ -332,16 +332,17 @@ pub fn finish(r: &RawComparison, spread: &[Option<Spread>; 5]) -> Comparison {
                 _ => None,
             };
             let p = z.map(|z| two_sided_p(z, dof_eff));
-            // A curve that never rose (or never reached the level) against one that
-            // always did: no z to give, but not in agreement either.
+            // A curve that never reached the start-up or tail level against seeds that
+            // all did (or the reverse): no z to give, but not in agreement either. (Not
+            // for R_c: a noisy curve may fail the linear-part rule and still agree.)
             let all_seeds = !v.is_empty() && v.len() == r.seeds.len();
             let none_seeds = v.is_empty() && !r.seeds.is_empty();
             let note = match (k, measured, all_seeds, none_seeds) {
-                (0..=2, None, true, _) => Some(format!(
+                (1..=2, None, true, _) => Some(format!(
                     "the measured curve has no {} and every seed's has",
                     MEASURES[k]
                 )),
-                (0..=2, Some(_), _, true) => Some(format!(
+                (1..=2, Some(_), _, true) => Some(format!(
                     "the measured curve has a {} and no seed's has",
                     MEASURES[k]
                 )),
@@ -364,7 +365,6 @@ pub fn finish(r: &RawComparison, spread: &[Option<Spread>; 5]) -> Comparison {
                 differs: p.is_some_and(|p| p < P_DIFFERS) || note.is_some(),
                 note,
             }
-
         })
         .collect();
     let differs_at: Vec<&'static str> = measures

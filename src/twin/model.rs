@@ -209,7 +209,15 @@ impl ModelFile {
 
     fn check(&self) -> Result<()> {
         // the contact set is refused here, by field, rather than when a case is built
-        crate::config::contact::ContactSpec::of(&self.contact)?;
+        let m = |d: f64, g: f64, nu: f64| {
+            sim::physics::material::Material::from_shear_modulus(d, g, nu)
+        };
+        let (p, w) = (&self.particles, &self.wall_material);
+        crate::config::contact::check_section(
+            &self.contact,
+            m(p.density_kg_m3, p.shear_modulus_pa, p.poisson_ratio),
+            m(w.density_kg_m3, w.shear_modulus_pa, w.poisson_ratio),
+        )?;
         let t = &self.twin;
         let positive = [
             ("twin.pour_rate_per_s", t.pour_rate_per_s),

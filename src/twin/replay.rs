@@ -6,15 +6,13 @@
 
 use super::compare::{self, Comparison, Curve, RawComparison, SpreadPrior};
 use super::model::ModelFile;
-use super::runs::{self, DemRun};
+use super::runs::{self, DemOptions};
 use super::wall_motion::{self, Reconstruction, SensorResponse};
 use super::{case, motion_file};
 use crate::record::RunRecord;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 /// How to replay.
 #[derive(Debug, Clone)]
@@ -24,12 +22,11 @@ pub struct ReplayOptions {
     pub model_origin: String,
     pub seeds: usize,
     pub out: PathBuf,
-    pub jobs: usize,
     pub motion: wall_motion::Settings,
     /// The laser's response for records that do not say (from the device map).
     pub sensor_default: Option<SensorResponse>,
-    pub progress: bool,
-    pub stop: Arc<AtomicBool>,
+    /// How the DEM runs are made (cores, cache, progress, stop).
+    pub dem: DemOptions,
 }
 
 /// What the reconstruction of a run's motion found, for the report.
@@ -59,7 +56,10 @@ pub struct RunTwin {
     pub drive_amplitude_mm: f64,
     pub drive_frequency_hz: f64,
     pub seeds: Vec<u64>,
+    /// Each seed's DEM run: its folder in the run cache (config, time series, summary).
+    pub dem_runs: Vec<PathBuf>,
     pub motion: MotionSummary,
+
     pub comparison: Comparison,
     #[serde(skip)]
     pub band: compare::Band,
@@ -164,23 +164,22 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         motion_file::write(motion_path, &recon.nodes)?;
         for (k, cfg) in configs.iter().enumerate() {
-            dem.push(DemRun {
-                id: format!("{} seed {}", rec.run.run.id, k + 1),
-                config: cfg.clone(),
-                out: dir.join("dem").join(format!("seed_{}", k + 1)),
-            });
+            dem.push((format!("{}_seed{}", rec.run.run.id, k + 1), cfg.clone()));
         }
     }
-    let results = runs::run_all(&dem, opts.jobs, opts.progress, &opts.stop);
-    let mut results = results.into_iter();
+    let mut results = runs::run_all(dem, &opts.dem)?.into_iter();
 
     let mut raws: Vec<RawComparison> = Vec::new();
+    let mut dem_dirs: Vec<Vec<PathBuf>> = Vec::new();
     for (rec, ..) in &prepared {
         let mut curves = Vec::new();
+        let mut dirs = Vec::new();
         for _ in 0..seeds.len() {
-            let rows = results
+            let (rows, dem_dir) = results
                 .next()
-                .unwrap_or_else(|| Err(anyhow::anyhow!("missing DEM run")))?;
+                .ok_or_else(|| anyhow::anyhow!("missing DEM run"))?;
+            dirs.push(dem_dir);
+
             curves.push(Curve {
                 t: rows
                     .iter()
@@ -203,12 +202,15 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
             &curves,
             case::full_heap_mm(rec),
         ));
+        dem_dirs.push(dirs);
     }
     let prior = prior_of(&opts.model, records);
     let spread = compare::pool(&raws.iter().collect::<Vec<_>>(), &prior);
 
     let mut out = Vec::new();
-    for ((rec, span, from, recon, dir, ..), raw) in prepared.iter().zip(&raws) {
+    for (((rec, span, from, recon, dir, ..), raw), dem_runs) in
+        prepared.iter().zip(&raws).zip(dem_dirs)
+    {
         let comparison = compare::finish(raw, &spread);
         let twin = RunTwin {
             id: rec.run.run.id.clone(),
@@ -218,6 +220,7 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
             drive_amplitude_mm: rec.run.drive.amplitude_mm,
             drive_frequency_hz: rec.run.drive.frequency_hz,
             seeds: seeds.clone(),
+            dem_runs,
             motion: summary(recon, rec, from, *span),
             comparison,
             band: raw.band.clone(),

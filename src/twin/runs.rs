@@ -1,84 +1,69 @@
-//! The twin's DEM runs, many at once: one run per core, each on one thread (two runs on
-//! two cores give more than one run on two threads), with a progress bar over them.
+//! The twin's DEM runs go through the sweep runner (`crate::sweep`): one run per core,
+//! each on one thread, every finished run kept in the cache under the key of its
+//! effective config, wall-motion file and engine, so a second replay (or a diagnosis of
+//! the same records) reruns nothing. This module turns the runner's results into the
+//! rows the twin compares, and its failures into errors that name the run.
 
 use crate::config::SimConfig;
-use anyhow::{anyhow, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use crate::measures::Row;
+use crate::sweep::{self, Point, PointStatus, SweepOptions};
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
-/// One DEM run to make: its config and the folder its outputs go to.
+/// Where and how the DEM runs are made.
 #[derive(Debug, Clone)]
-pub struct DemRun {
-    pub id: String,
-    pub config: SimConfig,
-    pub out: PathBuf,
+pub struct DemOptions {
+    pub jobs: usize,
+    pub cache_dir: PathBuf,
+    pub progress: bool,
+    pub stop: Arc<AtomicBool>,
 }
 
-/// Runs `runs` on up to `jobs` threads; each result is the run's rows or its error,
-/// in the order given. A failed run does not stop the others; `stop` stops them all at
-/// their next record step (their results are then errors).
+/// Runs each (id, config) through the cache; returns each run's rows and its folder, in
+/// the order given. Any run that failed or was stopped fails the call, naming every
+/// such run (the finished ones stay cached).
 pub fn run_all(
-    runs: &[DemRun],
-    jobs: usize,
-    progress: bool,
-    stop: &Arc<AtomicBool>,
-) -> Vec<Result<Vec<crate::runner::Row>>> {
-    let bar = if progress {
-        let b = ProgressBar::new(runs.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("{bar:30} {pos}/{len} DEM runs  {msg}  eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        ProgressBar::hidden()
+    points: Vec<(String, SimConfig)>,
+    opts: &DemOptions,
+) -> Result<Vec<(Vec<Row>, PathBuf)>> {
+    let sweep_opts = SweepOptions {
+        jobs: opts.jobs.max(1),
+        cache_dir: opts.cache_dir.clone(),
+        progress: opts.progress,
+        stop: Arc::clone(&opts.stop),
+        checkpoint_every_s: None,
     };
-    let next = AtomicUsize::new(0);
-    let results: Vec<Mutex<Option<Result<Vec<crate::runner::Row>>>>> =
-        runs.iter().map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|s| {
-        for _ in 0..jobs.clamp(1, runs.len().max(1)) {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(run) = runs.get(k) else { break };
-                let r = one(run, stop);
-                bar.inc(1);
-                bar.set_message(run.id.clone());
-                if let Ok(mut slot) = results[k].lock() {
-                    *slot = Some(r);
-                }
-            });
+    let points: Vec<Point> = points
+        .into_iter()
+        .map(|(id, config)| Point { id, config })
+        .collect();
+    let results = sweep::run_points(points, &sweep_opts)
+        .with_context(|| format!("the DEM runs (cache {})", opts.cache_dir.display()))?;
+    let mut bad = Vec::new();
+    for r in &results {
+        match &r.status {
+            PointStatus::Ran | PointStatus::Cached => {}
+            PointStatus::Failed(e) => bad.push(format!("{}: {e}", r.id)),
+            PointStatus::Stopped => bad.push(format!("{}: stopped", r.id)),
         }
-    });
-    bar.finish_and_clear();
+    }
+    if !bad.is_empty() {
+        bail!("{} DEM run(s) not made: {}", bad.len(), bad.join("; "));
+    }
     results
         .into_iter()
-        .map(|m| {
-            m.into_inner()
-                .ok()
-                .flatten()
-                .unwrap_or_else(|| Err(anyhow!("the run was not made")))
-        })
+        .map(|r| Ok((read_rows(&r.dir)?, r.dir)))
         .collect()
 }
 
-fn one(run: &DemRun, stop: &Arc<AtomicBool>) -> Result<Vec<crate::runner::Row>> {
-    let sc = crate::scenario::build(&run.config).with_context(|| format!("DEM run {}", run.id))?;
-    let opts = crate::runner::RunOptions {
-        out: run.out.clone(),
-        progress: false,
-        stop: Arc::clone(stop),
-        checkpoint_every_s: None,
-        stop_at_s: None,
-        rrd: None,
-        resume_threads: None,
-    };
-    let outcome = crate::runner::run(&run.config, sc, &opts)
-        .with_context(|| format!("DEM run {}", run.id))?;
-    if outcome.summary.interrupted {
-        return Err(anyhow!("DEM run {} was stopped", run.id));
-    }
-    Ok(outcome.rows)
+/// The rows of a finished run's `timeseries.csv`.
+pub fn read_rows(dir: &Path) -> Result<Vec<Row>> {
+    let path = dir.join("timeseries.csv");
+    let mut rdr =
+        csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    rdr.deserialize()
+        .map(|r| r.with_context(|| format!("{}: a row", path.display())))
+        .collect()
 }
