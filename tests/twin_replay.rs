@@ -239,3 +239,68 @@ fn damaged_records_are_refused_by_file_line_and_field_and_nothing_is_written() {
         assert!(!out.exists(), "{what}: {} was written", out.display());
     }
 }
+
+/// The last row's value of column `col` in a CSV.
+fn last_value(path: &Path, col: usize) -> f64 {
+    let text = std::fs::read_to_string(path).expect("csv");
+    let last = text.lines().last().expect("a row");
+    last.split(',')
+        .nth(col)
+        .expect("column")
+        .parse()
+        .expect("number")
+}
+
+#[test]
+fn a_peer_code_s_discharge_curves_become_records_with_that_truth() {
+    // configs/campaigns/liggghts_mini.toml: LIGGGHTS's four mini runs (fixtures) read
+    // through the bench-like sensors; no DEM of this engine runs
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("lig");
+    let spec = root().join("configs/campaigns/liggghts_mini.toml");
+    run_ok(&[
+        "synth",
+        spec.to_str().expect("path"),
+        "--out",
+        out.to_str().expect("path"),
+        "--quiet",
+    ]);
+    // eq. 8 in the mini silo: the whole fill (34 mm^3) in a 3 mm silo
+    let full = 34.0 / (std::f64::consts::PI * 9.0 / 4.0);
+    for (id, discharged) in [
+        ("A0.30_f50", 300.0),
+        ("A0.25_f50", 148.0),
+        ("A0.30_f40", 196.0),
+    ] {
+        let fixture = root().join(format!("tests/fixtures/liggghts_mini/{id}.csv"));
+        assert_eq!(last_value(&fixture, 1), discharged, "{id}: fixture");
+        let want = discharged / 300.0 * full;
+        let truth = last_value(&out.join(id).join("truth/heap_true.csv"), 1);
+        assert!((truth - want).abs() < 1e-9, "{id}: truth {truth} vs {want}");
+        // the gauge: 20 um rms, 10 um steps
+        let read = last_value(&out.join(id).join("heap.csv"), 1);
+        assert!((read - want).abs() < 0.1, "{id}: gauge {read} vs {want}");
+        let source = std::fs::read_to_string(out.join(id).join("truth/source.txt")).expect("src");
+        assert!(source.contains(&format!("{id}.csv")), "{source}");
+        assert!(!out.join(id).join("truth/model.toml").exists());
+    }
+    // a curve that ends before the record would is refused, naming the file
+    let short = tmp.path().join("short.toml");
+    let text = std::fs::read_to_string(&spec).expect("spec");
+    let text = text.replace("hold_s = 5.0", "hold_s = 6.0").replace(
+        "../../tests/fixtures",
+        &root().join("tests/fixtures").display().to_string(),
+    );
+    std::fs::write(&short, text).expect("write");
+    let err = run_err(&[
+        "synth",
+        short.to_str().expect("path"),
+        "--out",
+        tmp.path().join("short").to_str().expect("path"),
+        "--quiet",
+    ]);
+    assert!(
+        err.contains("A0.30_f50.csv") && err.contains("ends at"),
+        "{err}"
+    );
+}

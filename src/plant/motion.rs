@@ -129,8 +129,8 @@ mod tests {
         // a quarter period into the hold: the peak
         let (x, v, _) = m.at(0.505);
         assert!((x - 0.3).abs() < 1e-12 && v.abs() < 1e-9, "{x} {v}");
-        // half way up the ramp, at a peak: half the amplitude
-        assert!((m.at(0.255).0 - 0.153).abs() < 1e-9);
+        // near half way up the ramp, at a peak (t = 0.005 + 0.02 k): 49 % of A
+        assert!((m.at(0.245).0 - 0.147).abs() < 1e-9, "{}", m.at(0.245).0);
         assert_eq!(m.spec.drive_off_s(), 2.0);
     }
 }

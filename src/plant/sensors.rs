@@ -143,7 +143,8 @@ impl Laser {
         let tau = self.time_constant_s;
         let decay = if tau > 0.0 { (-h / tau).exp() } else { 0.0 };
         let (mut r, mut x_prev) = (truth(0.0), truth(0.0));
-        let steps = (t_end / h).floor() as usize;
+        // t_end itself is a sample when it falls on one: 1.0 / 5e-6 is 199999.99...
+        let steps = (t_end / h * (1.0 + 1e-12)).floor() as usize;
         let mut out = Vec::with_capacity(steps / every + 1);
         out.push((0.0, self.finish(self.gain * r, &mut rng, noise.as_ref())));
         for n in 1..=steps {
@@ -196,7 +197,7 @@ impl HeapGauge {
     pub fn read(&self, t: &[f64], h: &[f64], t_end: f64, seed: u64) -> Vec<(f64, f64)> {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         let noise = Normal::new(0.0, self.noise_mm.max(1e-300)).ok();
-        let n = (t_end * self.rate_hz).floor() as usize;
+        let n = (t_end * self.rate_hz * (1.0 + 1e-12)).floor() as usize;
         (0..=n)
             .map(|k| {
                 let tk = k as f64 / self.rate_hz;

@@ -263,18 +263,31 @@ pub fn synthesise(
         let heap = spec.heap_gauge.read(&t, &h, t_end, seed.wrapping_add(1));
         let dir = out.join(&p.id);
         write_record(&dir, &spec.run_toml(k), &disp, &heap, &spec.motion)?;
-        let truth_dir = dir.join("truth");
-        std::fs::create_dir_all(&truth_dir)
-            .with_context(|| format!("cannot create {}", truth_dir.display()))?;
+        let kept = dir.join("truth");
+        std::fs::create_dir_all(&kept)
+            .with_context(|| format!("cannot create {}", kept.display()))?;
         let mut csv = String::from("t_s,h_mm,discharged\n");
         for r in rows.iter().filter(|r| r.t_s >= -1e-9) {
             let _ = writeln!(csv, "{},{},{}", r.t_s, r.heap_height_mm, r.discharged);
         }
-        write_whole(&truth_dir.join("heap_true.csv"), &csv)?;
-        write_whole(
-            &truth_dir.join("model.toml"),
-            &toml::to_string(truth).context("serialising the truth model")?,
-        )?;
+        write_whole(&kept.join("heap_true.csv"), &csv)?;
+        // the truth is named as it was made: a model file of this engine, or the curve
+        // another code made (then no model file would be true)
+        match &p.truth_discharge_csv {
+            None => write_whole(
+                &kept.join("model.toml"),
+                &toml::to_string(truth).context("serialising the truth model")?,
+            )?,
+            Some(f) => write_whole(
+                &kept.join("source.txt"),
+                &format!(
+                    "discharge curve {} (campaign {}: {})\n",
+                    truth_dir.join(f).display(),
+                    spec.campaign.name,
+                    spec.campaign.notes
+                ),
+            )?,
+        }
         written.push(dir);
     }
     Ok(written)
