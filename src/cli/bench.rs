@@ -70,6 +70,35 @@ pub struct RunArgs {
     /// No status line on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// With --simulate, what makes the heap the gauge reads: `formula` (a hand-made heap
+    /// model) or `dem` (a DEM run of the recipe's trough per setpoint, made or taken from
+    /// the sweep cache before the bench starts).
+    #[arg(long, value_enum, default_value_t = PlantKind::Formula)]
+    pub plant: PlantKind,
+    /// --plant dem: the truth model file; default: the paper's (built in).
+    #[arg(long)]
+    pub plant_model: Option<PathBuf>,
+    /// --plant dem: override a truth-model value (physics the twin's model does not have),
+    /// e.g. --plant-set 'contact.cohesion={ model = "sjkr", energy_density_j_per_m3 = 3e4 }'
+    /// (repeatable).
+    #[arg(long = "plant-set", value_name = "KEY=VALUE")]
+    pub plant_set: Vec<String>,
+    /// --plant dem: DEM runs at once (each on one thread); default: one per core.
+    #[arg(long)]
+    pub plant_jobs: Option<usize>,
+    /// --plant dem: the run cache (default: the sweep's: $VIBROTWIN_SWEEP_CACHE, else
+    /// ~/.cache/vibrotwin/sweep).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+/// What the simulated heap gauge reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlantKind {
+    /// `SimpleHeap`: the heap grows with Γ − 1 until the fill runs out.
+    Formula,
+    /// A DEM run of the recipe's trough (`plant::dem_heap`).
+    Dem,
 }
 
 #[derive(Debug, clap::Args)]
@@ -197,6 +226,7 @@ impl RunArgs {
         if let Some(p) = self.gateway_port.clone() {
             bench.config.gateway.port = p;
         }
+        let mut plant = self.dem_plant(&bench, &recipe)?;
         let live = live_sinks(&self)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
@@ -210,7 +240,10 @@ impl RunArgs {
             if self.simulate {
                 let dir =
                     std::env::temp_dir().join(format!("vibrotwin-sim-{}", std::process::id()));
-                let opts = SimOptions::with_fill(fill_height_mm(&recipe.fill, &recipe.silo));
+                let mut opts = SimOptions::with_fill(fill_height_mm(&recipe.fill, &recipe.silo));
+                if let Some(h) = plant.clone() {
+                    opts.heap = Box::new(h);
+                }
                 let sim = simulated::spawn(&bench, &dir, None, None, opts)
                     .with_context(|| "starting the simulated devices")?;
                 bench = sim.bench(&bench);
@@ -228,8 +261,99 @@ impl RunArgs {
             if let Some(dir) = &sim_dir {
                 let _ = std::fs::remove_dir_all(dir);
             }
-            result
+            if let Some(h) = plant.take() {
+                // beside whatever was recorded, stopped early or not
+                let written = h.write_truth(&self.out);
+                if let Err(e) = &written {
+                    eprintln!("the DEM plant's truth was not written: {e:#}");
+                }
+                result.and(written.map(|_| ()))
+            } else {
+                result
+            }
         })
+    }
+
+    /// With `--plant dem`: the heap of the plan's DEM runs (`None` for a dry run, which
+    /// only checks their cases). Every input is checked here, before the bench starts.
+    fn dem_plant(
+        &self,
+        bench: &Bench,
+        recipe: &Recipe,
+    ) -> anyhow::Result<Option<crate::plant::dem_heap::DemHeap>> {
+        use crate::plant::dem_heap::{self, PlantSettings};
+        if self.plant == PlantKind::Formula {
+            anyhow::ensure!(
+                self.plant_model.is_none() && self.plant_set.is_empty(),
+                "--plant-model and --plant-set choose the DEM plant's physics: give --plant dem"
+            );
+            return Ok(None);
+        }
+        anyhow::ensure!(
+            self.simulate,
+            "--plant dem stands in for the bench's heap: it needs --simulate"
+        );
+        let model =
+            crate::twin::model::ModelFile::load(self.plant_model.as_deref(), &self.plant_set)
+                .with_context(|| {
+                    format!(
+                        "the DEM plant's truth model ({}){}",
+                        self.plant_model
+                            .as_ref()
+                            .map_or("--plant-model: the built-in paper model".into(), |p| {
+                                format!("--plant-model {}", p.display())
+                            }),
+                        if self.plant_set.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" with --plant-set {}", self.plant_set.join(" --plant-set "))
+                        }
+                    )
+                })?;
+        let plan = crate::bench::run::plan(bench, recipe, &self.out, self.resume)
+            .context("--plant dem: the recipe's plan")?;
+        let settings = PlantSettings::new(model);
+        let (runs, _) = dem_heap::layout(recipe, &plan, &settings);
+        eprintln!(
+            "DEM plant: {} run(s) of model '{}' ({}){}",
+            runs.len(),
+            settings.model.name,
+            self.plant_model
+                .as_ref()
+                .map_or("built in".into(), |p| p.display().to_string()),
+            if self.plant_set.is_empty() {
+                String::new()
+            } else {
+                format!(", with {}", self.plant_set.join(", "))
+            }
+        );
+        if self.dry_run {
+            let scratch =
+                std::env::temp_dir().join(format!("vibrotwin-plant-{}", std::process::id()));
+            let cases = dem_heap::cases(&runs, &settings, &self.recipe, &scratch);
+            std::fs::remove_dir_all(&scratch).ok();
+            cases?;
+            return Ok(None);
+        }
+        let dem = crate::twin::runs::DemOptions {
+            jobs: self
+                .plant_jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            cache_dir: match &self.cache {
+                Some(c) => c.clone(),
+                None => crate::cli::sweep::default_cache()?,
+            },
+            progress: !self.quiet,
+            stop: Default::default(),
+        };
+        let started = std::time::Instant::now();
+        let heap = dem_heap::precompute(recipe, &self.recipe, &plan, &settings, &dem)?;
+        eprintln!(
+            "DEM plant ready ({:.0} s; cache {})",
+            started.elapsed().as_secs_f64(),
+            dem.cache_dir.display()
+        );
+        Ok(Some(heap))
     }
 
     async fn drive(
