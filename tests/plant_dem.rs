@@ -124,15 +124,23 @@ fn at(curve: &[(f64, f64)], t: f64) -> f64 {
     h0 + (h1 - h0) * ((t - t0) / (t1 - t0)).min(1.0)
 }
 
-/// The record's heap against a curve: rms difference over the run and the difference of
-/// the last 100 ms (the gauge's rows averaged).
+/// The record's heap against a curve: the rms difference over the run, the curve shifted
+/// by at most 100 ms (the record's time starts at the drive-on command, as the host
+/// timed it; the trough moves, and the DEM's drive starts, when the box's output has
+/// risen), and the mean difference over the last 100 ms (after the drive-off, where the
+/// heap is at rest).
 fn against(heap: &[(f64, f64)], curve: &[(f64, f64)]) -> (f64, f64) {
-    let rms = (heap
-        .iter()
-        .map(|&(t, h)| (h - at(curve, t)).powi(2))
-        .sum::<f64>()
-        / heap.len() as f64)
-        .sqrt();
+    let rms_at = |shift: f64| {
+        (heap
+            .iter()
+            .map(|&(t, h)| (h - at(curve, t + shift)).powi(2))
+            .sum::<f64>()
+            / heap.len() as f64)
+            .sqrt()
+    };
+    let rms = (-20..=20)
+        .map(|k| rms_at(f64::from(k) * 0.005))
+        .fold(f64::INFINITY, f64::min);
     let t_end = heap.last().expect("rows").0;
     let last: Vec<f64> = heap
         .iter()
@@ -167,9 +175,10 @@ fn the_recorded_heap_follows_the_dem_run_and_not_the_formula() {
         "the DEM discharges within the run ({final_dem} mm)"
     );
 
-    // The fake gauge's noise is 50 µm rms a sample; a heap row averages ~20 of them.
+    // The fake gauge's noise is 50 µm rms a sample; a heap row averages ~20 of them, and
+    // the ADC's step is 17 µm.
     let (rms, last) = against(&r.heap, &dem);
-    assert!(rms < 0.1, "rms {rms} mm from the DEM's eq. 8 heap");
+    assert!(rms < 0.03, "rms {rms} mm from the DEM's eq. 8 heap");
     assert!(last.abs() < 0.05, "final height {last} mm from the DEM's");
 
     // The plant's truth beside the record is the same curve.
@@ -188,8 +197,9 @@ fn the_recorded_heap_follows_the_dem_run_and_not_the_formula() {
     let f = read_run(&formula.join("micro-A0.30_f50")).expect("record");
     assert!(!formula.join("micro-A0.30_f50/truth").exists());
     let (rms_f, _) = against(&f.heap, &dem);
+    eprintln!("DEM final {final_dem:.3} mm; DEM plant rms {rms:.4}, last {last:.4}; formula rms {rms_f:.3} mm");
     assert!(
-        rms_f > 3.0 * rms.max(0.02),
+        rms_f > 0.3,
         "the formula's heap is {rms_f} mm rms from the DEM's, the DEM plant's {rms}"
     );
 }
