@@ -32,7 +32,7 @@ bin=${CARGO_TARGET_DIR:-target}/release/vibrotwin
 
 echo "== 1. simulated bench, DEM plant: configs/recipes/demo.toml -> $out/runs"
 "$bin" bench run --simulate --plant dem "${plant[@]}" \
-    --recipe configs/recipes/demo.toml --out "$out/runs" --quiet
+    --recipe configs/recipes/demo.toml --out "$out/runs"
 "$bin" bench check "$out/runs"
 
 echo "== 2. the twin of the record -> $out/twin"

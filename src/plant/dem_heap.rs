@@ -222,6 +222,10 @@ pub fn precompute(
     dem: &DemOptions,
 ) -> Result<DemHeap> {
     let (runs, segments) = layout(recipe, plan, s);
+    if runs.is_empty() {
+        // every setpoint recorded before (a resumed recipe): nothing to drive
+        return Ok(DemHeap::new(Vec::new(), segments));
+    }
     let scratch = std::env::temp_dir().join(format!("vibrotwin-plant-{}", std::process::id()));
     let made = cases(&runs, s, recipe_path, &scratch).and_then(|c| runs::run_all(c, dem));
     std::fs::remove_dir_all(&scratch).ok();
