@@ -397,6 +397,11 @@ impl HeapTruth for DemHeap {
         let Some(s) = self.segments.get(self.seg) else {
             return;
         };
+        if self.t_on.is_some() && self.seg + 1 >= self.segments.len() {
+            // after the last setpoint: the silo stays empty
+            self.frozen = Some(0.0);
+            return;
+        }
         let chained = self
             .segments
             .get(self.seg + 1)
@@ -489,8 +494,10 @@ mod tests {
         let mut h = DemHeap::new(vec![c], vec![seg(0.0, "a"), seg(2.0, "b")]);
         let _ = h.h_mm(1.0, drive(0.3));
         assert!((h.h_mm(2.0, drive(0.3)) - 1.0).abs() < 1e-9);
-        // the gateway reboots: device time starts from 0 again
-        assert!((h.h_mm(0.5, drive(0.3)) - 1.5).abs() < 1e-9);
+        // the gateway reboots: device time starts from 0 again, and the run's time goes
+        // on from where it was (not back to 0.5 s)
+        assert!((h.h_mm(0.5, drive(0.3)) - 1.0).abs() < 1e-9);
+        assert!((h.h_mm(1.0, drive(0.3)) - 1.5).abs() < 1e-9);
         // drive off past the segment's end: held at its end (2 mm), not the next one's
         assert!((h.h_mm(5.0, drive(0.0)) - 2.0).abs() < 1e-9);
         // next drive-on: the same run goes on, the heap the last setpoint left included
