@@ -174,17 +174,7 @@ impl PlantRun {
             .iter()
             .map(|(t0, m)| t0 + m.spec.drive_off_s())
             .fold(0.0, f64::max);
-        let n = (off / MOTION_STEP_S).ceil() as usize;
-        let mut nodes = MotionNodes::default();
-        for k in 0..=n {
-            let t = (k as f64 * MOTION_STEP_S).min(off);
-            let (x, v, a) = self.at(t);
-            nodes.t.push(t);
-            nodes.x.push(x * 1e-3);
-            nodes.v.push(v * 1e-3);
-            nodes.a.push(a * 1e-3);
-        }
-        nodes
+        super::motion::tabulate(|t| self.at(t), off, MOTION_STEP_S)
     }
 }
 

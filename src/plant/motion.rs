@@ -1,6 +1,7 @@
 //! The plant's true trough motion: the drive ramped up to its setpoint, held, and ramped
 //! down, with the harmonic distortion and the frequency error a real exciter has.
 
+use crate::twin::motion_file::MotionNodes;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -107,6 +108,22 @@ impl TrueMotion {
     }
 }
 
+/// A motion at the engine's nodes (SI) every `step_s` from 0 to `off_s`; `at` gives the
+/// position, velocity and acceleration in mm, mm/s and mm/s^2.
+pub fn tabulate(at: impl Fn(f64) -> (f64, f64, f64), off_s: f64, step_s: f64) -> MotionNodes {
+    let n = (off_s / step_s).round() as usize;
+    let mut nodes = MotionNodes::default();
+    for k in 0..=n {
+        let t = (k as f64 * step_s).min(off_s);
+        let (x, v, a) = at(t);
+        nodes.t.push(t);
+        nodes.x.push(x * 1e-3);
+        nodes.v.push(v * 1e-3);
+        nodes.a.push(a * 1e-3);
+    }
+    nodes
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,8 +146,9 @@ mod tests {
         // a quarter period into the hold: the peak
         let (x, v, _) = m.at(0.505);
         assert!((x - 0.3).abs() < 1e-12 && v.abs() < 1e-9, "{x} {v}");
-        // half way up the ramp, at a peak: half the amplitude
-        assert!((m.at(0.255).0 - 0.153).abs() < 1e-9);
+        // half way up the ramp, at a peak (a trough: 2 pi 50 * 0.255 = 25.5 pi): half the
+        // amplitude
+        assert!((m.at(0.255).0 + 0.153).abs() < 1e-9);
         assert_eq!(m.spec.drive_off_s(), 2.0);
     }
 }

@@ -143,7 +143,9 @@ impl Laser {
         let tau = self.time_constant_s;
         let decay = if tau > 0.0 { (-h / tau).exp() } else { 0.0 };
         let (mut r, mut x_prev) = (truth(0.0), truth(0.0));
-        let steps = (t_end / h).floor() as usize;
+        // t_end / h is a whole number times (1 - 1 ulp) more often than not: keep its last
+        // sample
+        let steps = (t_end / h + 1e-9).floor() as usize;
         let mut out = Vec::with_capacity(steps / every + 1);
         out.push((0.0, self.finish(self.gain * r, &mut rng, noise.as_ref())));
         for n in 1..=steps {

@@ -282,18 +282,7 @@ pub fn synthesise(
 
 /// The true motion at 10 kHz for the plant's DEM, until the drive is off.
 fn tabulate(m: &TrueMotion, off: f64) -> MotionNodes {
-    let dt = 1e-4;
-    let n = (off / dt).round() as usize;
-    let mut nodes = MotionNodes::default();
-    for k in 0..=n {
-        let t = (k as f64 * dt).min(off);
-        let (x, v, a) = m.at(t);
-        nodes.t.push(t);
-        nodes.x.push(x * 1e-3);
-        nodes.v.push(v * 1e-3);
-        nodes.a.push(a * 1e-3);
-    }
-    nodes
+    super::motion::tabulate(|t| m.at(t), off, 1e-4)
 }
 
 /// Writes a record folder whole: every file to a temporary name first.
