@@ -1,6 +1,7 @@
 //! The plant's true trough motion: the drive ramped up to its setpoint, held, and ramped
 //! down, with the harmonic distortion and the frequency error a real exciter has.
 
+use crate::twin::motion_file::MotionNodes;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -105,6 +106,22 @@ impl TrueMotion {
         // constant), as a real box's current ramps do not
         (e * f, de * f + e * f1, 2.0 * de * f1 + e * f2)
     }
+}
+
+/// A motion at the engine's nodes (SI) every `step_s` from 0 to `off_s`; `at` gives the
+/// position, velocity and acceleration in mm, mm/s and mm/s^2.
+pub fn tabulate(at: impl Fn(f64) -> (f64, f64, f64), off_s: f64, step_s: f64) -> MotionNodes {
+    let n = (off_s / step_s).round() as usize;
+    let mut nodes = MotionNodes::default();
+    for k in 0..=n {
+        let t = (k as f64 * step_s).min(off_s);
+        let (x, v, a) = at(t);
+        nodes.t.push(t);
+        nodes.x.push(x * 1e-3);
+        nodes.v.push(v * 1e-3);
+        nodes.a.push(a * 1e-3);
+    }
+    nodes
 }
 
 #[cfg(test)]
