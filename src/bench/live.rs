@@ -8,7 +8,7 @@ use std::collections::VecDeque;
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crate::record::RunToml;
 
@@ -194,12 +194,30 @@ fn trim(q: &mut VecDeque<(f64, f64)>, window_s: f64) {
     }
 }
 
+/// A line that another part of the program keeps up to date (the live twin's status),
+/// shown after the bench's own.
+#[derive(Debug, Clone, Default)]
+pub struct SharedLine(Arc<Mutex<String>>);
+
+impl SharedLine {
+    pub fn set(&self, line: String) {
+        if let Ok(mut s) = self.0.lock() {
+            *s = line;
+        }
+    }
+
+    pub fn get(&self) -> String {
+        self.0.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+}
+
 /// Prints the status line to stderr once a second: rewritten in place on a terminal,
 /// one line each on a pipe or a log file.
 #[derive(Debug)]
 pub struct TerminalStatus {
     tty: bool,
     open_line: bool,
+    extra: Option<SharedLine>,
 }
 
 impl Default for TerminalStatus {
@@ -207,18 +225,35 @@ impl Default for TerminalStatus {
         Self {
             tty: std::io::stderr().is_terminal(),
             open_line: false,
+            extra: None,
+        }
+    }
+}
+
+impl TerminalStatus {
+    /// The status line followed by `extra`'s newest line.
+    pub fn with_extra(extra: SharedLine) -> Self {
+        Self {
+            extra: Some(extra),
+            ..Self::default()
         }
     }
 }
 
 impl LiveSink for TerminalStatus {
     fn status(&mut self, s: &LiveStatus) {
+        let mut line = s.line();
+        if let Some(extra) = self.extra.as_ref().map(SharedLine::get) {
+            if !extra.is_empty() {
+                line = format!("{line} || {extra}");
+            }
+        }
         let mut err = std::io::stderr().lock();
         if self.tty {
-            let _ = write!(err, "\r{}\x1b[K", s.line());
+            let _ = write!(err, "\r{line}\x1b[K");
             self.open_line = true;
         } else {
-            let _ = writeln!(err, "{}", s.line());
+            let _ = writeln!(err, "{line}");
         }
         let _ = err.flush();
     }

@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::bench::live::{LiveSink, TerminalStatus};
+use crate::bench::live::{ChannelSink, LiveSink, TerminalStatus};
 use crate::bench::simulated::{self, SimOptions};
+use crate::bench::stop::StopLevel;
 use crate::bench::{
     dry_run, run_recipe, Bench, FakeOperator, Operator, Recipe, RunOptions, StopControl,
     TerminalOperator,
@@ -16,6 +17,9 @@ use crate::devices::hev50::Hev50;
 use crate::devices::Exciter;
 use crate::record::check::{check_run, report, run_folders};
 use crate::record::run_toml::fill_height_mm;
+use crate::twin::live::{LiveOptions, LiveOutcome, LiveTwin};
+use crate::twin::model::ModelFile;
+use crate::twin::wall_motion::{SensorResponse, Settings};
 
 /// Where the bench config is looked for when `--bench` is not given.
 pub const BENCH_CONFIG: &str = "configs/devices/bench.toml";
@@ -70,6 +74,25 @@ pub struct RunArgs {
     /// No status line on stderr.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub twin: TwinFlags,
+}
+
+/// The live twin (docs/TWIN.md, "Live").
+#[derive(Debug, clap::Args)]
+pub struct TwinFlags {
+    /// Run the DEM twin live beside the bench (one seed): it follows the measured trough
+    /// motion and writes twin_live.csv, twin_live_motion.csv and twin_live.json (and,
+    /// built with `--features rerun`, twin_live.rrd) into each run's folder.
+    #[arg(long)]
+    pub twin: bool,
+    /// The twin's model file; default: the paper's calibrated set (built in).
+    #[arg(long, requires = "twin")]
+    pub model: Option<PathBuf>,
+    /// When the bench closes a record, stop its twin there instead of finishing the
+    /// simulation of the rest (the default, with a progress bar).
+    #[arg(long, requires = "twin")]
+    pub twin_no_finish: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -171,10 +194,13 @@ fn plot(a: &PlotArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn live_sinks(a: &RunArgs) -> anyhow::Result<Vec<Box<dyn LiveSink>>> {
+fn live_sinks(a: &RunArgs, twin: Option<&LiveTwin>) -> anyhow::Result<Vec<Box<dyn LiveSink>>> {
     let mut sinks: Vec<Box<dyn LiveSink>> = Vec::new();
     if !a.quiet {
-        sinks.push(Box::new(TerminalStatus::default()));
+        sinks.push(Box::new(match twin {
+            Some(t) => TerminalStatus::with_extra(t.line.clone()),
+            None => TerminalStatus::default(),
+        }));
     }
     if a.viewer {
         #[cfg(feature = "rerun")]
@@ -197,7 +223,12 @@ impl RunArgs {
         if let Some(p) = self.gateway_port.clone() {
             bench.config.gateway.port = p;
         }
-        let live = live_sinks(&self)?;
+        let (twin, twin_sink) = match self.start_twin(&bench)? {
+            Some((t, s)) => (Some(t), Some(s)),
+            None => (None, None),
+        };
+        let mut live = live_sinks(&self, twin.as_ref())?;
+        live.extend(twin_sink.map(|s| Box::new(s) as Box<dyn LiveSink>));
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
             .build()?;
@@ -223,13 +254,54 @@ impl RunArgs {
                 _sim = Some(sim);
                 sim_dir = Some(dir);
             }
-            let result = self.drive(&bench, &recipe, stop, operator, live).await;
+            let result = self
+                .drive(&bench, &recipe, stop.clone(), operator, live)
+                .await;
+            let twin = match twin {
+                Some(t) => Some(wait_twin(t, &stop).await),
+                None => None,
+            };
             drop(_sim);
             if let Some(dir) = &sim_dir {
                 let _ = std::fs::remove_dir_all(dir);
             }
+            if let Some(outcome) = twin {
+                let outcome = outcome?;
+                for s in &outcome.runs {
+                    println!("{}", s.line());
+                }
+                for e in &outcome.errors {
+                    eprintln!("twin: {e}");
+                }
+            }
             result
         })
+    }
+
+    /// The live twin's thread and its sink, with `--twin` (and not `--dry-run`); a bad
+    /// model file is refused before anything drives.
+    fn start_twin(&self, bench: &Bench) -> anyhow::Result<Option<(LiveTwin, ChannelSink)>> {
+        if !self.twin.twin {
+            return Ok(None);
+        }
+        let model = ModelFile::load(self.twin.model.as_deref(), &[])?;
+        if self.dry_run {
+            return Ok(None);
+        }
+        let laser = &bench.config.laser;
+        let opts = LiveOptions {
+            model,
+            sensor_default: SensorResponse {
+                time_constant_s: laser.response_time_constant_s,
+                gain: laser.gain,
+            },
+            motion: Settings::default(),
+            out: self.out.clone(),
+            finish: !self.twin.twin_no_finish,
+            progress: !self.quiet,
+            viewer: self.viewer,
+        };
+        Ok(Some(LiveTwin::spawn(opts)?))
     }
 
     async fn drive(
@@ -299,4 +371,22 @@ impl RunArgs {
             }
         }
     }
+}
+
+/// Waits for the live twin after the bench: it finishes its records unless stopped (a
+/// Ctrl-C now, or the bench's immediate stop), keeping everything it wrote.
+async fn wait_twin(twin: LiveTwin, stop: &StopControl) -> anyhow::Result<LiveOutcome> {
+    let at_end = stop.level();
+    if !twin.is_finished() && at_end < StopLevel::Now {
+        eprintln!(
+            "the bench is done; the twin simulates the rest of its records (Ctrl-C stops it, keeping what it wrote)"
+        );
+    }
+    while !twin.is_finished() {
+        if at_end == StopLevel::Now || stop.level() > at_end {
+            twin.stop();
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    twin.join()
 }

@@ -35,6 +35,50 @@ const SERIES: [(&str, Column); 5] = [
     ("plots/trough_x_mm", |r| r.trough_x_mm),
 ];
 
+/// The trough's frame and its surface (`trough`, `trough/surface`), logged once.
+pub(crate) fn log_trough(rec: &rerun::RecordingStream, sc: &Scenario) -> Result<()> {
+    rec.log_static("trough", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    let triangles = vtk::trough_triangles(&TroughSurface {
+        trough: sc.trough,
+        x_offset: 0.0,
+    })
+    .context("trough surface for the rerun recording")?;
+    // f32 is what rerun stores; at the trough's sizes (cm) it resolves 1e-9 m.
+    let vertices: Vec<[f32; 3]> = triangles
+        .iter()
+        .flatten()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let indices: Vec<[u32; 3]> = (0..triangles.len() as u32)
+        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+        .collect();
+    rec.log_static(
+        "trough/surface",
+        &rerun::Mesh3D::new(vertices)
+            .with_triangle_indices(indices)
+            // Translucent grey, so the beads inside stay visible.
+            .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(160, 160, 170, 90)),
+    )?;
+    Ok(())
+}
+
+/// One frame at the current time: the beads (`trough/beads`) and the trough moved by the
+/// drive's displacement.
+pub(crate) fn log_frame(rec: &rerun::RecordingStream, sc: &Scenario) -> Result<()> {
+    let w = sc.sim.world();
+    let p = &w.particles;
+    let pos = p.pos.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]);
+    let radii = p.radius.iter().map(|&r| r as f32);
+    rec.log("trough/beads", &rerun::Points3D::new(pos).with_radii(radii))?;
+    let body = &w.bodies[w.sinks[sc.discharge_sink].body];
+    let d = body.disp;
+    rec.log(
+        "trough/surface",
+        &rerun::Transform3D::from_translation([d.x as f32, d.y as f32, d.z as f32]),
+    )?;
+    Ok(())
+}
+
 /// A recording being saved to a file.
 pub struct RrdRecorder {
     rec: rerun::RecordingStream,
@@ -59,30 +103,7 @@ impl RrdRecorder {
         let rec = rerun::RecordingStreamBuilder::new("vibrotwin")
             .save(path)
             .with_context(ctx)?;
-        rec.log_static("trough", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
-            .with_context(ctx)?;
-        let triangles = vtk::trough_triangles(&TroughSurface {
-            trough: sc.trough,
-            x_offset: 0.0,
-        })
-        .context("trough surface for the rerun recording")?;
-        // f32 is what rerun stores; at the trough's sizes (cm) it resolves 1e-9 m.
-        let vertices: Vec<[f32; 3]> = triangles
-            .iter()
-            .flatten()
-            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-            .collect();
-        let indices: Vec<[u32; 3]> = (0..triangles.len() as u32)
-            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
-            .collect();
-        rec.log_static(
-            "trough/surface",
-            &rerun::Mesh3D::new(vertices)
-                .with_triangle_indices(indices)
-                // Translucent grey, so the beads inside stay visible.
-                .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(160, 160, 170, 90)),
-        )
-        .with_context(ctx)?;
+        log_trough(&rec, sc).with_context(ctx)?;
         for (path, _) in SERIES {
             let name = path.trim_start_matches("plots/");
             rec.log_static(path, &rerun::SeriesLines::new().with_names([name]))
@@ -113,20 +134,7 @@ impl RrdRecorder {
             return Ok(());
         }
         self.next = (now / self.every).floor() as u64 + 1;
-        let p = &w.particles;
-        let pos = p.pos.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]);
-        let radii = p.radius.iter().map(|&r| r as f32);
-        self.rec
-            .log("trough/beads", &rerun::Points3D::new(pos).with_radii(radii))
-            .with_context(ctx)?;
-        let body = &w.bodies[w.sinks[sc.discharge_sink].body];
-        let d = body.disp;
-        self.rec
-            .log(
-                "trough/surface",
-                &rerun::Transform3D::from_translation([d.x as f32, d.y as f32, d.z as f32]),
-            )
-            .with_context(ctx)?;
+        log_frame(&self.rec, sc).with_context(ctx)?;
         Ok(())
     }
 

@@ -6,6 +6,7 @@
 pub mod case;
 pub mod compare;
 pub mod curve;
+pub mod live;
 pub mod model;
 pub mod motion_file;
 mod plot;
