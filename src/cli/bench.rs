@@ -265,16 +265,24 @@ impl RunArgs {
             if let Some(dir) = &sim_dir {
                 let _ = std::fs::remove_dir_all(dir);
             }
+            let mut twin_failed = 0;
             if let Some(outcome) = twin {
                 let outcome = outcome?;
                 for s in &outcome.runs {
                     println!("{}", s.line());
+                    twin_failed += usize::from(s.ending.starts_with("failed"));
                 }
                 for e in &outcome.errors {
                     eprintln!("twin: {e}");
                 }
+                twin_failed += outcome.errors.len();
             }
-            result
+            result?;
+            anyhow::ensure!(
+                twin_failed == 0,
+                "the bench's records are whole, but the live twin failed on {twin_failed} of them (see above)"
+            );
+            Ok(())
         })
     }
 

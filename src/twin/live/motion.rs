@@ -74,6 +74,8 @@ pub struct MotionFeed {
     pub done_to_s: f64,
     pub chunks: Vec<ChunkInfo>,
     pub gaps: Vec<wall_motion::BridgedGap>,
+    /// The first gap in the samples longer than the reconstruction bridges.
+    refused_gap: Option<(f64, f64)>,
 }
 
 impl MotionFeed {
@@ -87,6 +89,7 @@ impl MotionFeed {
             done_to_s: 0.0,
             chunks: Vec::new(),
             gaps: Vec::new(),
+            refused_gap: None,
         }
     }
 
@@ -109,6 +112,11 @@ impl MotionFeed {
     pub fn push(&mut self, samples: &[(f64, f64)]) {
         for &(t, x) in samples {
             if t.is_finite() && x.is_finite() && self.last_sample_s().is_none_or(|l| t > l) {
+                if let Some(l) = self.last_sample_s() {
+                    if t - l > self.settings.max_gap_s && self.refused_gap.is_none() {
+                        self.refused_gap = Some((l, t));
+                    }
+                }
                 self.samples.push((t, x));
             }
         }
@@ -117,6 +125,14 @@ impl MotionFeed {
     /// Reconstructs every chunk the samples allow; at the end of the record (`last`),
     /// also the rest up to the last sample. Returns whether nodes were added.
     pub fn advance(&mut self, last: bool) -> Result<bool> {
+        if let Some((a, b)) = self.refused_gap {
+            anyhow::bail!(
+                "no laser samples from t = {a:.4} s to {b:.4} s: a gap of {:.4} s, more than \
+                 the {} s the twin bridges",
+                b - a,
+                self.settings.max_gap_s
+            );
+        }
         let half = self.half_window_s();
         let mut added = false;
         while let Some(newest) = self.last_sample_s() {
@@ -257,6 +273,22 @@ mod tests {
             .collect();
         feed.push(&s);
         let err = feed.advance(false).expect_err("a 0.2 s gap");
-        assert!(format!("{err:#}").contains("gap"), "{err:#}");
+        let msg = format!("{err:#}");
+        assert!(msg.contains("from t = 0.0998 s to 0.3000 s"), "{msg}");
+        // one below the limit is bridged and reported
+        let mut feed = MotionFeed::new(50.0, SensorResponse::NONE, Settings::default());
+        let s: Vec<(f64, f64)> = (0..5000)
+            .map(|i| f64::from(i) / 5000.0)
+            .filter(|t| !(0.4..0.42).contains(t))
+            .map(|t| (t, 0.3 * (2.0 * PI * 50.0 * t).sin()))
+            .collect();
+        feed.push(&s);
+        feed.advance(true).expect("a 20 ms gap is bridged");
+        assert_eq!(feed.gaps.len(), 1, "{:?}", feed.gaps);
+        assert!(
+            (feed.gaps[0].from_s - 0.3998).abs() < 1e-9,
+            "{:?}",
+            feed.gaps
+        );
     }
 }
