@@ -16,7 +16,7 @@ id_prefix = "live"
 [[setpoint]]
 amplitude_mm = 0.30
 frequency_hz = 50.0
-duration_s = 0.6
+duration_s = 1.5
 [trough]
 length_mm = 12.0
 width_mm = 3.0
@@ -94,11 +94,20 @@ fn the_live_twin_follows_a_simulated_bench_run() {
     let bench = bench_config(dir.path());
     let recipe = dir.path().join("recipe.toml");
     std::fs::write(&recipe, RECIPE).expect("recipe");
+    // the paper's model, settled for less time: the pour is the part before the drive
+    let model = dir.path().join("model.toml");
+    let paper = std::fs::read_to_string(bench_support::root().join("configs/models/paper.toml"))
+        .expect("paper model");
+    let quick = paper.replace("settle_s = 0.2 ", "settle_s = 0.1 ");
+    assert_ne!(quick, paper, "paper.toml changed");
+    std::fs::write(&model, quick).expect("model");
     let out = dir.path().join("runs");
     let started = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
         .args(["bench", "run", "--simulate", "--twin", "--quiet", "--bench"])
         .arg(&bench)
+        .arg("--model")
+        .arg(&model)
         .arg("--recipe")
         .arg(&recipe)
         .arg("--out")
@@ -199,6 +208,10 @@ fn the_live_twin_follows_a_simulated_bench_run() {
     assert!(s["rtf"].as_f64().expect("rtf") > 0.0, "{s}");
     let b = s["behind_at_bench_end_s"].as_f64().expect("behind");
     assert!(b.is_finite() && b > 0.0, "{s}");
+    // live: the motion was reconstructed, and the DEM ran with it, while the bench drove
+    // (the fill was poured ahead, while the bench connected and settled)
+    assert!(s["chunks_while_recording"].as_u64() >= Some(2), "{s}");
+    assert!(s["rows_while_recording"].as_u64() >= Some(1), "{s}");
     assert!(s["behind_max_s"].as_f64().expect("max") >= 0.1, "{s}");
     assert_eq!(s["dropped_messages"], 0, "{s}");
     let wa = s["wall_amplitude_mm"].as_f64().expect("wall amplitude");

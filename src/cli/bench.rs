@@ -17,6 +17,8 @@ use crate::devices::hev50::Hev50;
 use crate::devices::Exciter;
 use crate::record::check::{check_run, report, run_folders};
 use crate::record::run_toml::fill_height_mm;
+use crate::record::run_toml::{Drive, RunInfo};
+use crate::record::RunToml;
 use crate::twin::live::{LiveOptions, LiveOutcome, LiveTwin};
 use crate::twin::model::ModelFile;
 use crate::twin::wall_motion::{SensorResponse, Settings};
@@ -223,7 +225,7 @@ impl RunArgs {
         if let Some(p) = self.gateway_port.clone() {
             bench.config.gateway.port = p;
         }
-        let (twin, twin_sink) = match self.start_twin(&bench)? {
+        let (twin, twin_sink) = match self.start_twin(&bench, &recipe)? {
             Some((t, s)) => (Some(t), Some(s)),
             None => (None, None),
         };
@@ -253,6 +255,9 @@ impl RunArgs {
                 operator = Box::new(FakeOperator::new(sim.gateway.clone()));
                 _sim = Some(sim);
                 sim_dir = Some(dir);
+            }
+            if let Some(t) = &twin {
+                wait_pour(t, &stop).await;
             }
             let result = self
                 .drive(&bench, &recipe, stop.clone(), operator, live)
@@ -288,7 +293,11 @@ impl RunArgs {
 
     /// The live twin's thread and its sink, with `--twin` (and not `--dry-run`); a bad
     /// model file is refused before anything drives.
-    fn start_twin(&self, bench: &Bench) -> anyhow::Result<Option<(LiveTwin, ChannelSink)>> {
+    fn start_twin(
+        &self,
+        bench: &Bench,
+        recipe: &Recipe,
+    ) -> anyhow::Result<Option<(LiveTwin, ChannelSink)>> {
         if !self.twin.twin {
             return Ok(None);
         }
@@ -308,6 +317,21 @@ impl RunArgs {
             finish: !self.twin.twin_no_finish,
             progress: !self.quiet,
             viewer: self.viewer,
+            pour_ahead: recipe.setpoints.first().map(|sp| {
+                RunToml::new(
+                    RunInfo {
+                        id: "recipe".into(),
+                        notes: String::new(),
+                    },
+                    Drive {
+                        amplitude_mm: sp.amplitude_mm,
+                        frequency_hz: sp.frequency_hz,
+                    },
+                    recipe.trough.clone(),
+                    recipe.fill.clone(),
+                    recipe.silo.clone(),
+                )
+            }),
         };
         Ok(Some(LiveTwin::spawn(opts)?))
     }
@@ -378,6 +402,18 @@ impl RunArgs {
                 anyhow::bail!("bench run panicked ({join}); emergency stop: {stopped:?}")
             }
         }
+    }
+}
+
+/// Before the first drive, waits until the twin has poured its fill, so that it follows
+/// the bench from the drive's start (a Ctrl-C ends the wait, and the recipe).
+async fn wait_pour(twin: &LiveTwin, stop: &StopControl) {
+    if twin.poured() {
+        return;
+    }
+    eprintln!("the twin pours its fill before the drive starts (Ctrl-C ends the recipe here)");
+    while !twin.poured() && !twin.is_finished() && stop.level() == StopLevel::None {
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     }
 }
 

@@ -27,6 +27,8 @@
 mod motion;
 mod setpoint;
 mod status;
+#[cfg(test)]
+mod tests;
 #[cfg(feature = "rerun")]
 mod viewer;
 
@@ -38,11 +40,12 @@ pub use status::TwinStatus;
 pub const CSV: &str = setpoint::CSV;
 
 use crate::bench::live::{ChannelSink, LiveMessage, SharedLine};
+use crate::record::RunToml;
 use crate::twin::model::ModelFile;
 use crate::twin::wall_motion::{SensorResponse, Settings};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use setpoint::SetpointTwin;
+use setpoint::{Case, SetpointTwin};
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -70,6 +73,10 @@ pub struct LiveOptions {
     pub progress: bool,
     /// Also stream the rerun recording to the viewer (`rerun` feature).
     pub viewer: bool,
+    /// A record like the coming ones (the recipe's trough, fill and silo): its fill is
+    /// poured before the first record opens and again after each one closes, so that
+    /// the next twin starts with its drive.
+    pub pour_ahead: Option<RunToml>,
 }
 
 /// What the twin did: one summary per setpoint it twinned, and what went wrong.
@@ -83,6 +90,7 @@ pub struct LiveOutcome {
 pub struct LiveTwin {
     join: JoinHandle<LiveOutcome>,
     stop: Arc<AtomicBool>,
+    poured: Arc<AtomicBool>,
     /// Its newest status line.
     pub line: SharedLine,
 }
@@ -92,6 +100,7 @@ impl LiveTwin {
     pub fn spawn(opts: LiveOptions) -> Result<(Self, ChannelSink)> {
         let (sink, rx, dropped) = ChannelSink::new(CHANNEL);
         let stop = Arc::new(AtomicBool::new(false));
+        let poured = Arc::new(AtomicBool::new(false));
         let line = SharedLine::default();
         let worker = Worker {
             opts,
@@ -102,17 +111,33 @@ impl LiveTwin {
             queue: VecDeque::new(),
             bench_over: false,
             out: LiveOutcome::default(),
+            ahead: None,
+            poured: poured.clone(),
         };
         let join = std::thread::Builder::new()
             .name("live-twin".into())
             .spawn(move || worker.run())
             .context("starting the live twin's thread")?;
-        Ok((Self { join, stop, line }, sink))
+        Ok((
+            Self {
+                join,
+                stop,
+                poured,
+                line,
+            },
+            sink,
+        ))
     }
 
     /// Asks the twin to stop where it is (keeping everything it wrote).
     pub fn stop(&self) {
         self.stop.store(true, Ordering::Relaxed);
+    }
+
+    /// The first record's fill is poured (or there is nothing to pour ahead): a bench
+    /// that starts its drive now has a twin that follows from the start.
+    pub fn poured(&self) -> bool {
+        self.poured.load(Ordering::Relaxed)
     }
 
     pub fn is_finished(&self) -> bool {
@@ -138,13 +163,21 @@ struct Worker {
     /// The bench's sink is gone: no more messages.
     bench_over: bool,
     out: LiveOutcome,
+    /// The next record's case, poured while there is time.
+    ahead: Option<Case>,
+    /// Set once the first record's case is poured ahead (or cannot be).
+    poured: Arc<AtomicBool>,
 }
 
 impl Worker {
     fn run(mut self) -> LiveOutcome {
         let mut current: Option<(SetpointTwin, u64)> = None;
+        self.prepare_ahead();
         let mut last_status = Instant::now();
         let mut bar: Option<ProgressBar> = None;
+        if self.ahead.is_none() {
+            self.poured.store(true, Ordering::Relaxed);
+        }
         loop {
             self.take_messages();
             if self.stop.load(Ordering::Relaxed) {
@@ -174,7 +207,10 @@ impl Worker {
                 }
                 continue;
             }
-            let worked = current.as_mut().is_some_and(|(tw, _)| tw.work());
+            let mut worked = current.as_mut().is_some_and(|(tw, _)| tw.work());
+            if !worked && !self.bench_over {
+                worked = self.pour_ahead();
+            }
             if last_status.elapsed() >= Duration::from_millis(250) {
                 last_status = Instant::now();
                 if let Some((tw, _)) = current.as_ref() {
@@ -242,9 +278,9 @@ impl Worker {
                 LiveMessage::Begin(run) => {
                     let id = run.run.id.clone();
                     let dir = self.opts.out.join(&id);
-                    match SetpointTwin::start(*run, &dir, &self.opts) {
+                    self.poured.store(true, Ordering::Relaxed);
+                    match SetpointTwin::start(*run, &dir, &self.opts, self.ahead.take()) {
                         Ok(tw) => {
-                            tracing::info!("live twin of {id}: DEM case built, pouring the fill");
                             *current = Some((tw, self.dropped.load(Ordering::Relaxed)));
                         }
                         Err(e) => {
@@ -275,6 +311,37 @@ impl Worker {
         }
     }
 
+    /// Builds the next record's case (when the records to come are known).
+    fn prepare_ahead(&mut self) {
+        let Some(run) = &self.opts.pour_ahead else {
+            return;
+        };
+        match Case::build(run, std::path::Path::new("the recipe"), &self.opts) {
+            Ok(c) => self.ahead = Some(c),
+            Err(e) => tracing::warn!("live twin: cannot prepare the recipe's case: {e:#}"),
+        }
+    }
+
+    /// One stretch of the next record's pour; false when there is nothing to pour.
+    fn pour_ahead(&mut self) -> bool {
+        let Some(c) = self.ahead.as_mut() else {
+            return false;
+        };
+        match c.pour() {
+            Ok(true) => true,
+            Ok(false) => {
+                self.poured.store(true, Ordering::Relaxed);
+                false
+            }
+            Err(e) => {
+                tracing::warn!("live twin: pouring ahead: {e:#}");
+                self.ahead = None;
+                self.poured.store(true, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
     fn close(&mut self, tw: SetpointTwin, why: Option<&str>, dropped_before: u64) {
         let id = tw.id.clone();
         let dropped = self.dropped.load(Ordering::Relaxed) - dropped_before;
@@ -284,6 +351,9 @@ impl Worker {
                 self.out.runs.push(s);
             }
             Err(e) => self.out.errors.push(format!("{id}: {e:#}")),
+        }
+        if self.ahead.is_none() && !(self.bench_over && self.queue.is_empty()) {
+            self.prepare_ahead();
         }
     }
 }

@@ -6,6 +6,7 @@
 use super::motion::{ChunkInfo, LiveMotion, MotionFeed};
 use super::status::TwinStatus;
 use super::LiveOptions;
+use crate::record::run_toml::{Fill, Silo, Trough};
 use crate::record::RunToml;
 use crate::scenario::{self, Scenario};
 use crate::twin::{case, curve, wall_motion};
@@ -82,12 +83,66 @@ pub struct LiveSummary {
     pub discharged: usize,
     pub bead_count: usize,
     pub gaps_bridged: Vec<wall_motion::BridgedGap>,
+    /// Motion chunks made, and rows simulated, while the bench was still recording.
+    pub chunks_while_recording: usize,
+    pub rows_while_recording: usize,
     /// Messages the bench could not hand over (a full channel): 0 unless the twin's
     /// thread was starved; nothing of the bench's own record is ever lost to it.
     pub dropped_messages: u64,
     pub chunks: Vec<ChunkInfo>,
     pub files: Vec<PathBuf>,
 }
+
+/// A record's DEM case with its fill poured (or being poured): built before the record
+/// opens where the trough, fill and silo are known ahead (the recipe's), so the twin
+/// starts with the drive.
+pub struct Case {
+    geometry: (Trough, Fill, Silo),
+    sc: Scenario,
+    motion: LiveMotion,
+}
+
+impl Case {
+    /// The case of the record `run` (its `run.toml` at `origin`, for errors).
+    pub fn build(run: &RunToml, origin: &Path, opts: &LiveOptions) -> Result<Self> {
+        let seed = opts.model.twin.seed_k(0);
+        // The file named here is never read: the trough follows `LiveMotion` instead.
+        let mut cfg = case::config(run, origin, &opts.model, Path::new("-"), seed, 1.0)?;
+        cfg.drive.motion_csv = None;
+        let mut sc = scenario::build(&cfg).context("building the live twin's DEM case")?;
+        let motion = LiveMotion::default();
+        let body = sc.sim.world().sinks[sc.discharge_sink].body;
+        sc.sim.world_mut().bodies[body].motion = Box::new(motion.clone());
+        Ok(Self {
+            geometry: (run.trough.clone(), run.fill.clone(), run.silo.clone()),
+            sc,
+            motion,
+        })
+    }
+
+    /// Whether this case is the one of `run` (its trough, fill and silo).
+    pub fn fits(&self, run: &RunToml) -> bool {
+        self.geometry == (run.trough.clone(), run.fill.clone(), run.silo.clone())
+    }
+
+    pub fn poured(&self) -> bool {
+        let w = self.sc.sim.world();
+        w.time + 0.5 * w.dt >= self.sc.vibration_start
+    }
+
+    /// Pours on for a stretch; false once poured.
+    pub fn pour(&mut self) -> Result<bool> {
+        if self.poured() {
+            return Ok(false);
+        }
+        let to = (self.sc.sim.world().time + POUR_SLICE_S).min(self.sc.vibration_start);
+        self.sc.sim.run_until(to).context("the DEM (pour)")?;
+        Ok(true)
+    }
+}
+
+/// Simulated time poured at once (s): the worker looks at the bench's messages between.
+const POUR_SLICE_S: f64 = 0.05;
 
 /// One setpoint being twinned.
 pub struct SetpointTwin {
@@ -114,6 +169,8 @@ pub struct SetpointTwin {
     /// The bench closed this setpoint's record.
     pub ended: bool,
     behind_at_end: Option<f64>,
+    live_chunks: usize,
+    live_rows: usize,
     behind_max: f64,
     pub failed: Option<String>,
     #[cfg(feature = "rerun")]
@@ -121,17 +178,25 @@ pub struct SetpointTwin {
 }
 
 impl SetpointTwin {
-    /// Builds the case of the record that `run` starts in `dir` and opens its files.
-    pub fn start(run: RunToml, dir: &Path, opts: &LiveOptions) -> Result<Self> {
+    /// Opens the twin of the record that `run` starts in `dir`: on `ready` if that is
+    /// its case (poured ahead), else on a case built now.
+    pub fn start(
+        run: RunToml,
+        dir: &Path,
+        opts: &LiveOptions,
+        ready: Option<Case>,
+    ) -> Result<Self> {
         let seed = opts.model.twin.seed_k(0);
-        let origin = dir.join("run.toml");
-        // The file named here is never read: the trough follows `LiveMotion` instead.
-        let mut cfg = case::config(&run, &origin, &opts.model, Path::new("-"), seed, 1.0)?;
-        cfg.drive.motion_csv = None;
-        let mut sc = scenario::build(&cfg).context("building the live twin's DEM case")?;
-        let motion = LiveMotion::default();
-        let body = sc.sim.world().sinks[sc.discharge_sink].body;
-        sc.sim.world_mut().bodies[body].motion = Box::new(motion.clone());
+        let Case { sc, motion, .. } = match ready.filter(|c| c.fits(&run)) {
+            Some(c) => c,
+            None => Case::build(&run, &dir.join("run.toml"), opts)?,
+        };
+        let w = sc.sim.world();
+        tracing::info!(
+            "live twin of {}: {:.3} s of the pour left",
+            run.run.id,
+            (sc.vibration_start - w.time).max(0.0)
+        );
         let sensor = match &run.sensor {
             Some(s) => wall_motion::SensorResponse {
                 time_constant_s: s.displacement_time_constant_s,
@@ -183,6 +248,8 @@ impl SetpointTwin {
             bench_s: 0.0,
             ended: false,
             behind_at_end: None,
+            live_chunks: 0,
+            live_rows: 0,
             behind_max: 0.0,
             failed: None,
             #[cfg(feature = "rerun")]
@@ -219,6 +286,7 @@ impl SetpointTwin {
     pub fn end(&mut self) {
         self.ended = true;
         self.behind_at_end = Some(self.behind_s());
+        self.behind_max = self.behind_max.max(self.behind_s());
     }
 
     /// The record time the DEM may reach now: as far as the motion is known; once the
@@ -259,13 +327,23 @@ impl SetpointTwin {
 
     fn try_work(&mut self) -> Result<bool> {
         self.feed.advance(self.ended)?;
+        if !self.ended {
+            self.live_chunks = self.feed.chunks.len();
+        }
         let w = self.sc.sim.world();
         let (now, dt) = (w.time, w.dt);
         let start = self.sc.vibration_start;
         if now + 0.5 * dt < start {
-            // the pour: the beads settle while the first samples come in
-            let to = (now + 5.0 * ROW_EVERY_S).min(start);
+            // the rest of the pour: the beads settle while the first samples come in
+            let to = (now + POUR_SLICE_S).min(start);
+            let t0 = Instant::now();
             self.sc.sim.run_until(to).context("the DEM (pour)")?;
+            tracing::debug!(
+                "live twin of {}: poured to {:.4} s in {:.3} s",
+                self.id,
+                to - start,
+                t0.elapsed().as_secs_f64()
+            );
             return Ok(true);
         }
         let goal = self.goal_s();
@@ -286,6 +364,9 @@ impl SetpointTwin {
         }
         self.row(target)?;
         self.next_row_s += ROW_EVERY_S;
+        if !self.ended {
+            self.live_rows += 1;
+        }
         Ok(true)
     }
 
@@ -303,9 +384,7 @@ impl SetpointTwin {
             self.rtf_mark = (now, self.sim_s());
         }
         let behind = self.behind_s();
-        if !self.ended {
-            self.behind_max = self.behind_max.max(behind);
-        }
+        self.behind_max = self.behind_max.max(behind);
         let x = self.feed.x_mm_at(t).unwrap_or(0.0);
         let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
         writeln!(
@@ -422,6 +501,8 @@ impl SetpointTwin {
             discharged: self.sc.discharged(),
             bead_count: self.sc.n_total,
             gaps_bridged: self.feed.gaps.clone(),
+            chunks_while_recording: self.live_chunks,
+            rows_while_recording: self.live_rows,
             dropped_messages: dropped,
             chunks: self.feed.chunks.clone(),
             files,
