@@ -7,6 +7,7 @@ pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod devices;
+pub mod diagnose;
 pub mod geometry;
 pub mod measures;
 pub mod output;

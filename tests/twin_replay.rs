@@ -101,6 +101,29 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
     for f in ["campaign.csv", "campaign.md", "campaign.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // the diagnosis of the same campaign: its DEM runs are the replay's, from the cache
+    let diag = tmp.path().join("diag_same");
+    let json = tmp.path().join("same.json");
+    run_ok(&[
+        "diagnose",
+        same.to_str().expect("path"),
+        "--out",
+        diag.to_str().expect("path"),
+        "--json",
+        json.to_str().expect("path"),
+        "--quiet",
+    ]);
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
+    assert_eq!(d["verdict"], "nothing missing", "{d:#}");
+    for f in [
+        "diagnosis.md",
+        "diagnosis.html",
+        "heatmap.png",
+        "twin/campaign.md",
+    ] {
+        assert!(diag.join(f).is_file(), "{f}");
+    }
 
     // The same campaign with SJKR cohesion of 2e6 J/m^3 in the truth: the beads cling
     // to each other and to the teeth, and the twin without it predicts far too much heap.
@@ -127,6 +150,38 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
         .filter(|id| comparison(&out.join(id))["comparison"]["verdict"]["verdict"] == "differs")
         .count();
     assert_eq!(flagged, 2, "both runs of the cohesive campaign differ");
+
+    let diag = tmp.path().join("diag_sticky");
+    run_ok(&[
+        "diagnose",
+        sticky.to_str().expect("path"),
+        "--out",
+        diag.to_str().expect("path"),
+        "--quiet",
+    ]);
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(diag.join("diagnosis.json")).expect("json"))
+            .expect("parse");
+    assert_eq!(d["verdict"], "unexplained", "{d:#}");
+    let findings = d["findings"].as_array().expect("findings");
+    assert!(
+        findings
+            .iter()
+            .any(|f| f["measure"] == "final_height" || f["measure"] == "rmse"),
+        "{d:#}"
+    );
+    // where it fails: the heap sits below the band in some phase of some run
+    let outside = d["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .flat_map(|r| r["phases"].as_array().expect("phases").clone())
+        .filter(|p| p["outside"] == true)
+        .count();
+    assert!(outside > 0, "{d:#}");
+    assert!(d["ranking"].as_array().is_some_and(|r| r.is_empty()));
+    let html = std::fs::read_to_string(diag.join("diagnosis.html")).expect("html");
+    assert!(html.contains("data:image/png;base64,"));
 }
 
 /// A valid record to damage: one run of the micro campaign.

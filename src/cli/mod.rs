@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod compare;
 pub mod devices;
+pub mod diagnose;
 pub mod perf;
 pub mod sim;
 pub mod sweep;
@@ -33,6 +34,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Replay run records through the DEM twin: predicted against measured heap and R_c.
     Twin(twin::TwinCmd),
+    /// A campaign against its twin: where the model fails, per run, measure and phase.
+    Diagnose(diagnose::DiagnoseCmd),
     /// Write a synthetic campaign of run records from a DEM truth model and sensor models.
     Synth(synth::SynthCmd),
     /// Many runs at once: a study spec on every core or on Slurm, cached and resumable.
@@ -49,6 +52,7 @@ impl Cli {
             Command::Devices(a) => a.run(),
             Command::Bench(a) => a.run(),
             Command::Twin(c) => c.run(),
+            Command::Diagnose(c) => c.run(),
             Command::Synth(c) => c.run(),
             Command::Sweep(c) => c.run(),
         }

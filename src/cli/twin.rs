@@ -48,7 +48,8 @@ pub struct TwinCmd {
 }
 
 impl TwinCmd {
-    pub fn run(self) -> Result<()> {
+    /// The records and the replay's options, everything checked; prints the cost line.
+    pub fn prepare(&self) -> Result<(Vec<crate::record::RunRecord>, ReplayOptions)> {
         if !(self.max_gap_s.is_finite() && self.max_gap_s > 0.0) {
             anyhow::bail!("--max-gap-s {}: must be a positive number", self.max_gap_s);
         }
@@ -118,13 +119,31 @@ impl TwinCmd {
             },
         };
 
+        Ok((records, opts))
+    }
+
+    pub fn run(self) -> Result<()> {
+        let (records, opts) = self.prepare()?;
         let started = std::time::Instant::now();
         let twins = replay::replay(&records, &opts)?;
+        print_table(&twins);
+        println!(
+            "wrote {} ({:.0} s)",
+            self.out.display(),
+            started.elapsed().as_secs_f64()
+        );
+        Ok(())
+    }
+}
+
+/// The replay's table on the terminal: a line per run.
+pub fn print_table(twins: &[replay::RunTwin]) {
+    {
         println!(
             "{:<24} {:>8} {:>7} {:>10} {:>18} {:>7} {:>9}  verdict",
             "run", "A (mm)", "f (Hz)", "R_c meas.", "R_c pred. (±σ)", "z", "rmse mm"
         );
-        for t in &twins {
+        for t in twins {
             let c = &t.comparison;
             let rc = c.measure("rc");
             let rm = c.measure("rmse");
@@ -150,11 +169,5 @@ impl TwinCmd {
                 }
             );
         }
-        println!(
-            "wrote {} ({:.0} s)",
-            self.out.display(),
-            started.elapsed().as_secs_f64()
-        );
-        Ok(())
     }
 }
