@@ -8,6 +8,7 @@ pub mod cli;
 pub mod config;
 pub mod devices;
 pub mod geometry;
+pub mod hopper;
 pub mod measures;
 pub mod output;
 pub mod perf;

@@ -34,8 +34,19 @@ pub struct Scenario {
 
 /// The gravity of a trough inclined `deg` degrees uphill along +x.
 pub fn inclined_gravity(deg: f64) -> Vec3 {
+    inclined_gravity_of(deg, G)
+}
+
+/// The gravity `g` (m/s^2) of a trough inclined `deg` degrees uphill along +x.
+pub fn inclined_gravity_of(deg: f64, g: f64) -> Vec3 {
     let th = deg.to_radians();
-    Vec3::new(-G * th.sin(), 0.0, -G * th.cos())
+    Vec3::new(-g * th.sin(), 0.0, -g * th.cos())
+}
+
+/// The gravity of a config's trough: `environment.gravity_m_s2` (9.81 by default),
+/// tilted by the inclination.
+pub fn gravity_of(c: &SimConfig) -> Vec3 {
+    inclined_gravity_of(c.trough.inclination_deg, crate::config::gravity_m_s2(c))
 }
 
 /// Builds the simulation of a validated config.
@@ -91,7 +102,7 @@ pub fn finish(c: &SimConfig, b: SimulationBuilder, n_total: usize) -> Result<Sce
         n_total,
         bead_diameter: c.particles.diameter_mm * MM,
         discharge_sink: 0,
-        gravity: inclined_gravity(c.trough.inclination_deg),
+        gravity: gravity_of(c),
     })
 }
 
@@ -112,8 +123,7 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
         resin,
     );
     b.model(k.model);
-    let gravity = inclined_gravity(c.trough.inclination_deg);
-    b.gravity(gravity);
+    b.gravity(gravity_of(c));
 
     let start = c.time.generation_s;
     let drive = Harmonic::new(

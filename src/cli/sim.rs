@@ -1,5 +1,5 @@
-//! `vibrotwin sim`: runs a trough simulation from a config and writes its time series and
-//! summary.
+//! `vibrotwin sim`: runs a trough simulation (or, for a config with `[hopper]`, the
+//! angle-of-repose test) from a config and writes its time series and summary.
 
 use crate::config;
 use crate::runner::{self, RunOptions};
@@ -80,6 +80,10 @@ impl SimCmd {
         };
         if self.resume {
             eprintln!("resuming {}", self.out.display());
+            if crate::hopper::run::is_hopper_checkpoint(&self.out) {
+                let s = crate::hopper::run::resume(&opts)?;
+                return report_hopper(&s, &self.out);
+            }
             let outcome = runner::resume(&opts)?;
             return report(&outcome.summary, &self.out);
         }
@@ -100,6 +104,10 @@ impl SimCmd {
             Some(p) => config::load(p, &overrides)?,
             None => config::from_str(config::EMBEDDED_MINI, "embedded mini.toml", &overrides)?,
         };
+        if cfg.hopper.is_some() {
+            let s = crate::hopper::run::run(&cfg, &opts)?;
+            return report_hopper(&s, &self.out);
+        }
         let sc = scenario::build(&cfg)?;
         eprintln!(
             "{}: {} beads, dt {:.3e} s ({:.0} % of Rayleigh), {} threads, {:.2} s to simulate",
@@ -117,6 +125,33 @@ impl SimCmd {
         }
         Ok(())
     }
+}
+
+fn report_hopper(s: &crate::hopper::run::HopperSummary, out: &std::path::Path) -> Result<()> {
+    if s.interrupted {
+        eprintln!(
+            "stopped: continue with `vibrotwin sim --resume --out {}`",
+            out.display()
+        );
+    }
+    println!(
+        "hopper test: angle of repose {} (sectors' spread {}) | pile {} high | {} of {} beads \
+         left in the hopper | {} steps in {:.1} s",
+        s.aor_deg.map_or("n/a".into(), |a| format!("{a:.2} deg")),
+        s.aor_spread_deg
+            .map_or("n/a".into(), |a| format!("{a:.2} deg")),
+        s.pile_height_mm
+            .map_or("n/a".into(), |h| format!("{h:.2} mm")),
+        s.in_hopper_final,
+        s.n_total,
+        s.steps,
+        s.wall_s
+    );
+    if let Some(n) = &s.aor_note {
+        println!("no angle: {n}");
+    }
+    println!("wrote {}", out.display());
+    Ok(())
 }
 
 fn report(s: &runner::Summary, out: &std::path::Path) -> Result<()> {

@@ -6,11 +6,13 @@
 //! before parsing, so they are validated exactly like the file.
 
 pub mod contact;
+pub mod hopper;
 mod inputs;
 mod overrides;
 mod schema;
 mod validate;
 
+pub use hopper::{gravity_m_s2, EnvironmentSection, HopperSection, STANDARD_GRAVITY};
 pub use inputs::{input_files, InputFile};
 pub use overrides::apply_override;
 pub use schema::*;
@@ -30,6 +32,7 @@ pub fn from_str(text: &str, origin: &str, overrides: &[String]) -> Result<SimCon
     for o in overrides {
         apply_override(&mut tree, o).with_context(|| format!("override '{o}'"))?;
     }
+    hopper::fill_in_trough_case(&mut tree).with_context(|| format!("{origin}: [hopper]"))?;
     let cfg: SimConfig = toml::Value::Table(tree)
         .try_into()
         .map_err(|e: toml::de::Error| anyhow::anyhow!("{origin}: {}", e.message().trim()))?;

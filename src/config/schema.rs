@@ -24,6 +24,12 @@ pub struct SimConfig {
     /// `[[effects]] name = "air_drag"`.
     #[serde(default)]
     pub effects: Vec<EffectSection>,
+    /// The angle-of-repose test instead of the trough case (`crate::config::hopper`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hopper: Option<super::hopper::HopperSection>,
+    /// Gravity (default 9.81 m/s^2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<super::hopper::EnvironmentSection>,
 }
 
 // No deny_unknown_fields: serde cannot combine it with `flatten`; the part or
@@ -212,6 +218,10 @@ pub struct MeasuresSection {
     /// the drive starts. Defaults to all beads.
     #[serde(default)]
     pub set_x_mm: Option<[f64; 2]>,
+    /// The steady velocity v_cs is the median of v_c over these vibration times (the
+    /// paper's 1.5-6.5 s, §4.1); over the whole run if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vcs_window_s: Option<[f64; 2]>,
 }
 
 fn default_critical() -> f64 {
@@ -224,6 +234,7 @@ impl Default for MeasuresSection {
             coordination_times_s: Vec::new(),
             critical_distance_dp: default_critical(),
             set_x_mm: None,
+            vcs_window_s: None,
         }
     }
 }

@@ -76,6 +76,11 @@ pub fn validate(c: &SimConfig) -> Result<()> {
 
     // the parts, their parameters and the pair values, by the engine's registry
     super::contact::check(c)?;
+    super::hopper::validate_environment(c)?;
+    if let Some(h) = &c.hopper {
+        // the angle-of-repose test: no trough, drive or silo
+        return super::hopper::validate(c, h);
+    }
 
     let tr = &c.trough;
     let d = p.diameter_mm;
@@ -204,6 +209,15 @@ pub fn validate(c: &SimConfig) -> Result<()> {
             tr.length_mm,
             "measures.set_x_mm",
             "the trough length",
+        )?;
+    }
+    if let Some(w) = c.measures.vcs_window_s {
+        range(
+            w,
+            0.0,
+            f64::INFINITY,
+            "measures.vcs_window_s",
+            "vibration times",
         )?;
     }
     if let Some(v) = c.output.vtk_every_s {

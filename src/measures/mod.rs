@@ -3,7 +3,8 @@
 //! Nothing here knows the engine or the bench: the same functions turn a simulated
 //! discharge count, a measured heap height, a sampled mean velocity or a snapshot of bead
 //! positions into the quantities of the seed paper (conveyance rate, eqs. 8-9; conveyance
-//! velocity, eq. 13; coordination numbers, eq. 14; trough-axis force, eq. 12).
+//! velocity, eq. 13; coordination numbers, eq. 14; trough-axis force, eq. 12) and a
+//! pile's angle of repose (§3.2, [`repose`]).
 //! All quantities are SI (seconds, metres, kilograms, newtons).
 
 pub mod conveyance;
@@ -12,6 +13,7 @@ pub mod fit;
 pub mod force;
 pub mod heap;
 pub mod rate;
+pub mod repose;
 mod row;
 
 pub use row::Row;

@@ -58,6 +58,39 @@ pub(crate) struct Progress {
     pub rows_written: usize,
 }
 
+/// How a run of either case ended: what a sweep keeps of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CaseEnd {
+    pub interrupted: bool,
+    pub wall_s: f64,
+}
+
+/// Runs a config's case, the trough or the hopper test (`[hopper]`, [`crate::hopper`]),
+/// from its start; or, with `resume`, continues it from the checkpoint in `opts.out`.
+pub fn run_case(cfg: &SimConfig, resume: bool, opts: &RunOptions) -> Result<CaseEnd> {
+    if cfg.hopper.is_some() {
+        let s = if resume {
+            crate::hopper::run::resume(opts).context("resuming its stopped hopper test")?
+        } else {
+            crate::hopper::run::run(cfg, opts)?
+        };
+        return Ok(CaseEnd {
+            interrupted: s.interrupted,
+            wall_s: s.wall_s,
+        });
+    }
+    let o = if resume {
+        self::resume(opts).context("resuming its stopped run")?
+    } else {
+        let sc = crate::scenario::build(cfg).context("building the scenario")?;
+        run(cfg, sc, opts)?
+    };
+    Ok(CaseEnd {
+        interrupted: o.summary.interrupted,
+        wall_s: o.summary.wall_s,
+    })
+}
+
 /// Runs the scenario from its start and writes its outputs under `opts.out`.
 pub fn run(cfg: &SimConfig, sc: Scenario, opts: &RunOptions) -> Result<Outcome> {
     // Refuse what cannot be written (e.g. --rrd without the feature) before writing.

@@ -139,8 +139,9 @@ pub fn summarise(
     let v: Vec<f64> = vib.iter().map(|r| r.set_mean_vx_mm_s * 1e-3).collect();
     let (vcs_mm_per_s, vcs_note) = match conveyance::displacement(&t, &v)
         .and_then(|d| conveyance::conveyance_velocity(&t, &d, cfg.drive.frequency_hz))
-        .and_then(|vc| conveyance::steady_velocity(&vc, None))
-    {
+        .and_then(|vc| {
+            conveyance::steady_velocity(&vc, cfg.measures.vcs_window_s.map(|w| (w[0], w[1])))
+        }) {
         Ok(s) => (Some(s.v_cs * 1e3), None),
         Err(e) => (None, Some(e.to_string())),
     };

@@ -18,6 +18,7 @@ pub const ENGINE_SOURCES: &[&str] = &[
     "Cargo.lock",
     "src/config",
     "src/geometry",
+    "src/hopper",
     "src/measures",
     "src/runner",
     "src/scenario.rs",

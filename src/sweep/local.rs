@@ -253,24 +253,18 @@ fn run_in_cache(
         rrd: None,
         resume_threads: resumed.then_some(1),
     };
-    let ran = if resumed {
-        runner::resume(&ropts).context("resuming its stopped run")
-    } else {
-        crate::scenario::build(&job.config)
-            .context("building the scenario")
-            .and_then(|sc| runner::run(&job.config, sc, &ropts))
-    };
-    let outcome = match ran {
+    // the trough case or the hopper test, as the config says
+    let outcome = match runner::run_case(&job.config, resumed, &ropts) {
         Ok(o) => o,
         Err(e) => {
             cache.discard(&work);
             return Err(e);
         }
     };
-    if outcome.summary.interrupted {
+    if outcome.interrupted {
         return Ok((PointStatus::Stopped, None));
     }
-    let wall = outcome.summary.wall_s;
+    let wall = outcome.wall_s;
     let rec = PointRecord {
         key: job.key.clone(),
         id: job.id.clone(),

@@ -1,7 +1,8 @@
 //! Wall motion: one interface for rigid translations of a wall body, with harmonic
-//! drives (A sin(2 pi f t + phi) along any axis, and sums of such terms) and sampled
-//! series (measured displacement samples turned into smooth position and velocity, fed
-//! by the live twin).
+//! drives (A sin(2 pi f t + phi) along any axis, and sums of such terms), a steady
+//! travel at constant velocity between two times (the hopper hoisted in the angle of
+//! repose test) and sampled series (measured displacement samples turned into smooth
+//! position and velocity, fed by the live twin).
 
 use crate::error::SimError;
 use crate::Vec3;
@@ -24,6 +25,50 @@ impl WallMotion for Fixed {
     }
     fn velocity(&self, _t: f64) -> Vec3 {
         Vec3::zeros()
+    }
+}
+
+/// A travel at constant velocity from `start` to `stop`, at rest before and after: the
+/// displacement is `velocity (t - start)` inside, 0 before, `velocity (stop - start)`
+/// after. The velocity jumps at both ends (a wall hoisted by a motor is at speed within
+/// a few milliseconds; the beads it carries see the step as a one-step impulse).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linear {
+    pub start: f64,
+    pub stop: f64,
+    pub velocity: Vec3,
+}
+
+impl Linear {
+    /// Travel at `velocity` (m/s) from `start` to `stop` (s).
+    pub fn new(start: f64, stop: f64, velocity: Vec3) -> Result<Self, SimError> {
+        if !(start.is_finite() && stop.is_finite() && stop >= start) {
+            return Err(SimError::invalid(
+                "motion.stop",
+                format!("must be a time at or after the start ({start} s), got {stop} s"),
+            ));
+        }
+        if !velocity.iter().all(|c| c.is_finite()) {
+            return Err(SimError::invalid("motion.velocity", "must be finite"));
+        }
+        Ok(Linear {
+            start,
+            stop,
+            velocity,
+        })
+    }
+}
+
+impl WallMotion for Linear {
+    fn displacement(&self, t: f64) -> Vec3 {
+        self.velocity * (t.clamp(self.start, self.stop) - self.start)
+    }
+    fn velocity(&self, t: f64) -> Vec3 {
+        if t >= self.start && t < self.stop {
+            self.velocity
+        } else {
+            Vec3::zeros()
+        }
     }
 }
 
@@ -276,6 +321,25 @@ mod tests {
         assert!((m.displacement(t).x - 0.3e-3).abs() < 1e-15);
         assert!(m.velocity(t).x.abs() < 1e-12);
         assert!((m.velocity(1.0).x - 0.3e-3 * 2.0 * PI * 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn linear_travel_rests_moves_and_holds() {
+        let v = Vec3::new(0.0, 0.0, 5e-3);
+        let m = Linear::new(1.0, 3.0, v).expect("valid");
+        assert_eq!(m.displacement(0.5), Vec3::zeros());
+        assert_eq!(m.velocity(0.5), Vec3::zeros());
+        assert!((m.displacement(2.0).z - 5e-3).abs() < 1e-15);
+        assert_eq!(m.velocity(2.0), v);
+        // held at the end position, at rest
+        assert!((m.displacement(10.0).z - 10e-3).abs() < 1e-15);
+        assert_eq!(m.velocity(3.0), Vec3::zeros());
+        // the velocity is the derivative of the displacement inside the travel
+        let (a, b) = (1.7, 1.7 + 1e-6);
+        let fd = (m.displacement(b) - m.displacement(a)) / (b - a);
+        assert!((fd - v).norm() < 1e-9, "{fd:?}");
+        let err = Linear::new(2.0, 1.0, v).expect_err("stop before start");
+        assert!(err.to_string().contains("motion.stop"), "{err}");
     }
 
     #[test]
