@@ -370,6 +370,9 @@ fn write_out(
         &rows,
         study.reference.as_ref(),
     )?;
+    if let Some(b) = &study.bands {
+        sweep::bands::write(out, &study.name, b, &rows).context("the seed bands")?;
+    }
     let record = serde_json::json!({
         "name": study.name,
         "spec": study.spec_path,

@@ -333,10 +333,16 @@ mod tests {
     #[test]
     fn bad_hopper_values_name_their_field() {
         for (set, field) in [
-            ("hopper.outlet_diameter_mm=-1.0", "hopper.outlet_diameter_mm"),
+            (
+                "hopper.outlet_diameter_mm=-1.0",
+                "hopper.outlet_diameter_mm",
+            ),
             ("hopper.outlet_diameter_mm=1.0", "hopper.outlet_diameter_mm"),
             ("hopper.top_diameter_mm=2.5", "hopper.top_diameter_mm"),
-            ("hopper.straight_height_mm=-2.0", "hopper.straight_height_mm"),
+            (
+                "hopper.straight_height_mm=-2.0",
+                "hopper.straight_height_mm",
+            ),
             ("hopper.lift_speed_mm_s=0.0", "hopper.lift_speed_mm_s"),
             ("hopper.segments=2", "hopper.segments"),
             ("hopper.fit_band=[0.9, 0.1]", "hopper.fit_band"),
@@ -357,8 +363,8 @@ mod tests {
 
     #[test]
     fn lunar_gravity_is_taken() {
-        let c = from_str(AOR, "aor.toml", &["environment.gravity_m_s2=1.62".into()])
-            .expect("valid");
+        let c =
+            from_str(AOR, "aor.toml", &["environment.gravity_m_s2=1.62".into()]).expect("valid");
         assert_eq!(super::gravity_m_s2(&c), 1.62);
     }
 }

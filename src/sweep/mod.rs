@@ -73,6 +73,7 @@
 //! each point's `--set` overrides are applied), plus its fields in the spec's `[base]`
 //! table (`spec::BaseFile`); nothing else changes.
 
+pub mod bands;
 pub mod cache;
 pub mod fingerprint;
 pub mod key;

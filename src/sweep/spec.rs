@@ -33,7 +33,8 @@
 //! or list, a CSV column that does not exist are refused, naming the field.
 //! `table_columns = ["phi_a", "vcs_mm_per_s"]` (optional) picks the summary fields of the
 //! Markdown table (results.csv has them all). `[reference]` (optional) adds a discharge curve to compare each point with
-//! ([`super::table::Reference`]).
+//! ([`super::table::Reference`]). `[bands]` (optional) adds one measure's seed bands
+//! beside a paper's values ([`super::bands`]).
 
 use super::table::Reference;
 use super::Point;
@@ -55,6 +56,7 @@ struct SpecFile {
     csv: Option<CsvFile>,
     reference: Option<ReferenceFile>,
     table_columns: Option<Vec<String>>,
+    bands: Option<super::bands::Bands>,
 }
 
 /// The spec's `[base]` table. A new kind of base adds its fields here (all optional,
@@ -144,6 +146,8 @@ pub struct Study {
     pub reference: Option<Reference>,
     /// The summary fields the Markdown table shows (default: [`super::table::MD_MEASURES`]).
     pub table_columns: Vec<String>,
+    /// Seed bands of one measure ([`super::bands`]), when the spec asks for them.
+    pub bands: Option<super::bands::Bands>,
 }
 
 /// A TOML value as it reads in an id or a table cell (strings without quotes).
@@ -300,7 +304,11 @@ impl Study {
             Some(r) => Some(Reference::load(&rel(&r.csv), &r.windows_s).context("reference")?),
             None => None,
         };
+        if let Some(b) = &f.bands {
+            b.check(&input_columns)?;
+        }
         Ok(Study {
+            bands: f.bands,
             name,
             description: f.description,
             spec_path: path.to_path_buf(),
