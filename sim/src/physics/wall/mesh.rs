@@ -75,12 +75,22 @@ impl Mesh {
         let ncell = dims[0] * dims[1] * dims[2];
         let cell_of = |v: f64, o: f64, d: usize| (((v - o) / cell) as usize).min(d - 1);
         let mut lists: Vec<Vec<u32>> = vec![Vec::new(); ncell];
+        // A cell lists a triangle only when the triangle comes within the cell's half
+        // diagonal of its centre, so every cell holding a point of the triangle lists it
+        // (a sphere's closest point on the triangle lies in one of the cells it looks
+        // at), and a large slanted triangle is not listed in the cells of its whole box.
+        let half_diagonal = 0.5 * cell * 3f64.sqrt() * (1.0 + 1e-9);
         for (k, t) in tris.iter().enumerate() {
             let a = t[0].inf(&t[1]).inf(&t[2]);
             let b = t[0].sup(&t[1]).sup(&t[2]);
             for ix in cell_of(a.x, lo.x, dims[0])..=cell_of(b.x, lo.x, dims[0]) {
                 for iy in cell_of(a.y, lo.y, dims[1])..=cell_of(b.y, lo.y, dims[1]) {
                     for iz in cell_of(a.z, lo.z, dims[2])..=cell_of(b.z, lo.z, dims[2]) {
+                        let centre = lo
+                            + Vec3::new(ix as f64 + 0.5, iy as f64 + 0.5, iz as f64 + 0.5) * cell;
+                        if (closest_point(centre, t).0 - centre).norm() > half_diagonal {
+                            continue;
+                        }
                         lists[(iz * dims[1] + iy) * dims[0] + ix].push(k as u32);
                     }
                 }
@@ -310,6 +320,66 @@ mod tests {
         assert_eq!(out.len(), 1);
         assert!((out[0].normal - Vec3::new(-1.0, 0.0, 0.0)).norm() < 1e-12);
         assert!((out[0].overlap - 0.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_grid_finds_what_looking_at_every_triangle_finds() {
+        // a cone of slanted facets (a hopper's): its triangles' boxes are large, the
+        // grid lists each only in the cells it passes through
+        let n = 12;
+        let v = |r: f64, z: f64, k: usize| {
+            let a = std::f64::consts::TAU * (k % n) as f64 / n as f64;
+            Vec3::new(r * a.cos(), r * a.sin(), z)
+        };
+        let mut tris = Vec::new();
+        for k in 0..n {
+            let (a, b) = (v(1.5, 0.0, k), v(1.5, 0.0, k + 1));
+            let (c, d) = (v(4.0, 4.3, k), v(4.0, 4.3, k + 1));
+            tris.push([a, b, d]);
+            tris.push([a, d, c]);
+        }
+        let fine = Mesh::new(tris.clone(), 0.5).expect("valid");
+        let one_cell = Mesh::new(tris, 100.0).expect("valid");
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut touched = 0;
+        for _ in 0..20_000 {
+            let p = Vec3::new(8.0 * next() - 4.0, 8.0 * next() - 4.0, 5.0 * next() - 0.3);
+            a.clear();
+            b.clear();
+            fine.hits(p, 0.25, &mut a);
+            one_cell.hits(p, 0.25, &mut b);
+            assert_eq!(a.len(), b.len(), "{p:?}: {a:?} against {b:?}");
+            // the same contacts; a point two triangles share may be kept under either id
+            let key = |h: &WallHit| (h.normal.x, h.normal.y, h.normal.z);
+            a.sort_by(|x, y| {
+                key(x)
+                    .partial_cmp(&key(y))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            b.sort_by(|x, y| {
+                key(x)
+                    .partial_cmp(&key(y))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x.overlap - y.overlap).abs() < 1e-12, "{p:?}");
+                assert!((x.normal - y.normal).norm() < 1e-12, "{p:?}");
+            }
+            touched += usize::from(!a.is_empty());
+        }
+        assert!(touched > 1000, "{touched} spheres touched the cone");
+        assert!(
+            fine.cell_tris.len() < 3 * fine.tris.len() * 20,
+            "{}",
+            fine.cell_tris.len()
+        );
     }
 
     #[test]
