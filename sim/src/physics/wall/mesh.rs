@@ -120,6 +120,19 @@ impl Mesh {
         &self.tris
     }
 
+    /// The distance from `p` to the box of the mesh's grid (0 inside): no triangle is
+    /// nearer.
+    pub fn clearance(&self, p: Vec3) -> f64 {
+        let hi = self.origin
+            + Vec3::new(
+                self.dims[0] as f64,
+                self.dims[1] as f64,
+                self.dims[2] as f64,
+            ) * self.cell;
+        let out = (self.origin - p).sup(&(p - hi)).sup(&Vec3::zeros());
+        out.norm()
+    }
+
     pub fn hits(&self, p: Vec3, r: f64, out: &mut Vec<WallHit>) {
         let start = out.len();
         let rng = |c: f64, o: f64, d: usize| -> Option<(usize, usize)> {
@@ -375,6 +388,23 @@ mod tests {
             touched += usize::from(!a.is_empty());
         }
         assert!(touched > 1000, "{touched} spheres touched the cone");
+        // the clearance is a lower bound of the distance to every triangle
+        for _ in 0..2000 {
+            let p = Vec3::new(
+                30.0 * next() - 15.0,
+                30.0 * next() - 15.0,
+                30.0 * next() - 15.0,
+            );
+            let c = fine.clearance(p);
+            let nearest = fine
+                .tris
+                .iter()
+                .map(|t| (closest_point(p, t).0 - p).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(c <= nearest + 1e-12, "{p:?}: {c} > {nearest}");
+        }
+        assert_eq!(fine.clearance(Vec3::new(0.0, 0.0, 1.0)), 0.0);
+        assert!((fine.clearance(Vec3::new(0.0, 0.0, 10.0)) - (10.0 - 4.5)).abs() < 0.6);
         assert!(
             fine.cell_tris.len() < 3 * fine.tris.len() * 20,
             "{}",

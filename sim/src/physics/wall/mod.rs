@@ -53,14 +53,14 @@ impl Shape {
 
 impl Shape {
     /// A lower bound on the distance from `p` (body frame) to the shape: a sphere of
-    /// radius r centred there cannot touch it while this exceeds r. Zero where a shape
-    /// has no cheap bound (meshes), which only means "always look".
+    /// radius r centred there cannot touch it while this exceeds r (for a mesh, the
+    /// distance to its grid's box).
     #[inline]
     pub fn clearance(&self, p: Vec3) -> f64 {
         match self {
             Shape::Plane(s) => (p - s.point).dot(&s.normal).abs(),
             Shape::Sawtooth(s) => (p.z - s.height()).max(0.0),
-            Shape::Mesh(_) => 0.0,
+            Shape::Mesh(s) => s.clearance(p),
         }
     }
 }
