@@ -9,6 +9,7 @@ pub mod config;
 pub mod devices;
 pub mod diagnose;
 pub mod geometry;
+pub mod hopper;
 pub mod measures;
 pub mod output;
 pub mod perf;

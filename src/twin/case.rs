@@ -47,6 +47,9 @@ pub fn config(
         },
         wall_material: model.wall_material.clone(),
         contact: model.contact.clone(),
+        // the trough case, under the earth's gravity, as the bench stands
+        hopper: None,
+        environment: None,
         trough: TroughSection {
             length_mm: r.trough.length_mm,
             width_mm: r.trough.width_mm,
