@@ -6,9 +6,13 @@
 //! - **where in time** each run departs from the band: the heap curve's residual in the
 //!   start-up, the steady (linear) part and the tail ([`phases`]);
 //! - **across the operating points**: each measure's z-scores combined over the campaign
-//!   (Stouffer's sum, so that a difference of the same sign at every point, each below
-//!   its run's threshold, is seen for what it is), and whether its size follows the
-//!   drive (a trend of the error against Γ);
+//!   (Σz/√n, so that a difference of the same sign at every point, each below its run's
+//!   threshold, is seen for what it is), and whether its size follows the drive (a trend
+//!   of the error against Γ). The runs share one pooled seed spread, whose error moves
+//!   every z together, so the sum is held against Student's t with the fewest degrees of
+//!   freedom among the runs, not against the normal: a campaign of the twin's own
+//!   physics with a seed spread known to 4 degrees of freedom must not look different
+//!   because that spread came out small;
 //! - a **verdict**: `nothing missing` when no measure differs, in no run and not over the
 //!   campaign; otherwise `unexplained`, with what differs. Naming the missing effect
 //!   (a library of candidate effects, their signatures and a ranking) is not built yet,
@@ -20,7 +24,7 @@ pub mod heatmap;
 pub mod phases;
 pub mod report;
 
-use crate::twin::compare::P_DIFFERS;
+use crate::twin::compare::{two_sided_p, P_DIFFERS};
 use crate::twin::replay::RunTwin;
 use serde::Serialize;
 
@@ -52,10 +56,12 @@ pub struct CampaignMeasure {
     pub measure: String,
     /// Runs with a z for this measure.
     pub runs: usize,
-    /// Stouffer's combined z, sum z / sqrt(n).
+    /// The combined z, sum z / sqrt(n).
     pub combined_z: Option<f64>,
-    /// Its two-sided normal p.
+    /// Its two-sided p, Student's t with `dof`.
     pub p: Option<f64>,
+    /// The fewest degrees of freedom among the runs' z.
+    pub dof: Option<f64>,
     pub differs: bool,
     /// Least-squares slope of the relative error against Γ (per unit Γ), where the
     /// measure has a relative error and at least three runs have one.
@@ -88,15 +94,6 @@ pub struct Diagnosis {
     pub ranking: Vec<serde_json::Value>,
     /// The operating point to run next (none until candidates are ranked).
     pub next_experiment: Option<String>,
-}
-
-/// Two-sided p of a standard normal z.
-fn normal_p(z: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, Normal};
-    match Normal::new(0.0, 1.0) {
-        Ok(n) => 2.0 * (1.0 - n.cdf(z.abs())),
-        Err(_) => f64::NAN,
-    }
 }
 
 /// Slope of y against x by least squares; None under three points or no spread in x.
@@ -139,14 +136,17 @@ pub fn diagnose(twins: &[RunTwin]) -> Diagnosis {
     let campaign: Vec<CampaignMeasure> = MEASURES
         .iter()
         .map(|name| {
-            let zs: Vec<f64> = twins
+            let (zs, dofs): (Vec<f64>, Vec<f64>) = twins
                 .iter()
-                .filter_map(|t| t.comparison.measure(name).and_then(|m| m.z))
-                .filter(|z| z.is_finite())
-                .collect();
+                .filter_map(|t| {
+                    let m = t.comparison.measure(name)?;
+                    m.z.filter(|z| z.is_finite()).map(|z| (z, m.dof))
+                })
+                .unzip();
             let combined =
                 (!zs.is_empty()).then(|| zs.iter().sum::<f64>() / (zs.len() as f64).sqrt());
-            let p = combined.map(normal_p);
+            let dof = dofs.iter().copied().reduce(f64::min);
+            let p = combined.zip(dof).map(|(z, d)| two_sided_p(z, d));
             let errors: Vec<(f64, f64)> = twins
                 .iter()
                 .filter_map(|t| {
@@ -160,6 +160,7 @@ pub fn diagnose(twins: &[RunTwin]) -> Diagnosis {
                 runs: zs.len(),
                 combined_z: combined,
                 p,
+                dof,
                 // a single run is its own row: the campaign adds nothing to it
                 differs: zs.len() > 1 && p.is_some_and(|p| p < P_DIFFERS),
                 error_slope_per_gamma: slope(&errors),
@@ -235,12 +236,10 @@ mod tests {
     }
 
     #[test]
-    fn the_normal_p_of_three_sigma_is_the_threshold() {
-        assert!(
-            (normal_p(3.0) - P_DIFFERS).abs() < 1e-4,
-            "{}",
-            normal_p(3.0)
-        );
-        assert!((normal_p(0.0) - 1.0).abs() < 1e-12);
+    fn few_degrees_of_freedom_need_a_larger_combined_z() {
+        // z 4.8 is far past 3 sigma against the normal, not against t with 4 dof
+        assert!(two_sided_p(4.8, 1e9) < P_DIFFERS);
+        assert!(two_sided_p(4.8, 4.0) > P_DIFFERS);
+        assert!(two_sided_p(4.34, 8.0) < P_DIFFERS);
     }
 }

@@ -74,8 +74,9 @@ fn markdown(
     }
     let _ = writeln!(
         s,
-        "\nCombined z = Σz / √n over the runs (Stouffer); a measure differs over the \
-         campaign at p < 0.0027. Phases: the heap residual's mean in the start-up, the \
+        "\nCombined z = Σz / √n over the runs, held against Student's t with the \
+         fewest degrees of freedom among them (they share one seed spread); a measure \
+         differs over the campaign at p < 0.0027. Phases: the heap residual's mean in the start-up, the \
          measured curve's linear part and the tail, in band widths (docs/DIAGNOSE.md).\n"
     );
     let _ = writeln!(s, "## What is missing\n");
