@@ -9,6 +9,7 @@ pub mod curve;
 pub mod live;
 pub mod model;
 pub mod motion_file;
+pub mod outcome;
 mod plot;
 pub mod replay;
 pub mod report;

@@ -2,7 +2,7 @@
 //! R_c marked (and the trough's reconstructed amplitude below), and a campaign's
 //! measured and predicted R_c over the operating points.
 
-use super::replay::RunTwin;
+use super::outcome::{gamma, RunTwin};
 use super::wall_motion::Reconstruction;
 use crate::plot::{err, fonts, FONT};
 use anyhow::Result;
@@ -169,7 +169,7 @@ pub fn campaign_png(path: &Path, runs: &[RunTwin]) -> Result<()> {
     let pts: Vec<Point> = runs
         .iter()
         .map(|r| {
-            let g = super::report::gamma(r.drive_amplitude_mm, r.drive_frequency_hz);
+            let g = gamma(r.drive_amplitude_mm, r.drive_frequency_hz);
             let rc = r.comparison.measure("rc");
             (
                 g,

@@ -4,14 +4,14 @@
 //! predicted heap is compared with the measured one; the seed spread is pooled over the
 //! runs given together (a campaign).
 
-use super::compare::{self, Comparison, Curve, RawComparison, SpreadPrior};
+use super::compare::{self, Curve, RawComparison, SpreadPrior};
 use super::model::ModelFile;
+pub use super::outcome::{MotionSummary, RunTwin};
 use super::runs::{self, DemOptions};
 use super::wall_motion::{self, Reconstruction, SensorResponse};
 use super::{case, motion_file};
 use crate::record::RunRecord;
 use anyhow::{bail, Context, Result};
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// How to replay.
@@ -27,42 +27,6 @@ pub struct ReplayOptions {
     pub sensor_default: Option<SensorResponse>,
     /// How the DEM runs are made (cores, cache, progress, stop).
     pub dem: DemOptions,
-}
-
-/// What the reconstruction of a run's motion found, for the report.
-#[derive(Debug, Clone, Serialize)]
-pub struct MotionSummary {
-    pub frequency_hz: f64,
-    pub commanded_amplitude_mm: f64,
-    pub amplitude_mm: f64,
-    pub read_amplitude_mm: f64,
-    pub harmonic_ratios: Vec<(usize, f64)>,
-    pub noise_rms_mm: f64,
-    pub sensor_time_constant_s: f64,
-    pub sensor_gain: f64,
-    /// Where the sensor's response came from: "record", "device map" or "none".
-    pub sensor_from: String,
-    pub gaps_bridged: Vec<wall_motion::BridgedGap>,
-    pub span_s: (f64, f64),
-}
-
-/// One run's twin.
-#[derive(Debug, Clone, Serialize)]
-pub struct RunTwin {
-    pub id: String,
-    pub record: PathBuf,
-    pub out: PathBuf,
-    pub model: String,
-    pub drive_amplitude_mm: f64,
-    pub drive_frequency_hz: f64,
-    pub seeds: Vec<u64>,
-    /// Each seed's DEM run: its folder in the run cache (config, time series, summary).
-    pub dem_runs: Vec<PathBuf>,
-    pub motion: MotionSummary,
-
-    pub comparison: Comparison,
-    #[serde(skip)]
-    pub band: compare::Band,
 }
 
 /// The part of a record the twin simulates: from the drive's start to the heap

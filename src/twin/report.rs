@@ -3,7 +3,8 @@
 //! `campaign.csv`, `campaign.md` and `campaign.png`. Each file is written whole, to a
 //! temporary name first, so an interrupted replay never leaves half a file.
 
-use super::replay::RunTwin;
+pub use super::outcome::gamma;
+use super::outcome::RunTwin;
 use super::wall_motion::Reconstruction;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
@@ -119,10 +120,4 @@ pub fn write_campaign(out: &Path, runs: &[RunTwin]) -> Result<()> {
     write_whole(&out.join("campaign.csv"), &csv)?;
     write_whole(&out.join("campaign.md"), &md)?;
     super::plot::campaign_png(&out.join("campaign.png"), runs)
-}
-
-/// Peak acceleration of the drive in units of g: A (2 pi f)^2 / g.
-pub fn gamma(amplitude_mm: f64, frequency_hz: f64) -> f64 {
-    let w = 2.0 * std::f64::consts::PI * frequency_hz;
-    amplitude_mm * 1e-3 * w * w / crate::scenario::G
 }
