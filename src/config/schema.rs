@@ -122,6 +122,11 @@ pub struct ContactSection {
     pub rolling: toml::Value,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cohesion: Option<toml::Value>,
+    /// Pair values of the beads on the trough's side walls and cover plate where they
+    /// differ from the floor's `_pw` ones, by name without the class suffix, e.g.
+    /// `side_walls = { friction = 0.4 }`; the rest are the `_pw` values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side_walls: Option<toml::Table>,
     /// The values per material pair, `<name>_pp` and `<name>_pw`.
     #[serde(flatten)]
     pub pairs: std::collections::BTreeMap<String, toml::Value>,
@@ -182,6 +187,14 @@ pub struct FillSection {
     pub initial_velocity_mm_s: [f64; 3],
     /// Bulk volume V_tot of the fill (eq. 8).
     pub bulk_volume_mm3: f64,
+    /// Polydispersity: each bead's diameter is drawn uniformly within
+    /// `particles.diameter_mm * (1 +- diameter_spread)`; 0 (the default) is one size.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub diameter_spread: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn default_batch() -> f64 {
@@ -205,6 +218,25 @@ pub struct DriveSection {
     /// from the working directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion_csv: Option<String>,
+    /// The trough's motion across its axis, locked to the axial one (an exciter's
+    /// mount is never perfectly stiff); none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_axis: Option<CrossAxisSection>,
+}
+
+/// Cross-axis motion: along the floor's normal and across the trough, each a fraction
+/// of the axial displacement, delayed by `phase_deg` of the drive's period:
+/// `z(t) = normal_fraction * x(t - phase / (2 pi f))`, likewise `y` with
+/// `lateral_fraction`; with a motion file the axial motion is the file's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrossAxisSection {
+    #[serde(default)]
+    pub normal_fraction: f64,
+    #[serde(default)]
+    pub lateral_fraction: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

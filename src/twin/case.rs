@@ -73,12 +73,14 @@ pub fn config(
             batch_interval_s: tw.pour_batch_interval_s,
             initial_velocity_mm_s: tw.pour_velocity_mm_s,
             bulk_volume_mm3: r.fill.bulk_volume_mm3,
+            diameter_spread: 0.0,
         },
         drive: DriveSection {
             amplitude_mm: r.drive.amplitude_mm,
             frequency_hz: r.drive.frequency_hz,
             phase_deg: 0.0,
             motion_csv: Some(motion_csv.display().to_string()),
+            cross_axis: None,
         },
         silo: SiloSection {
             diameter_mm: r.silo.diameter_mm,
