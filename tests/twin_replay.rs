@@ -101,7 +101,8 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
     for f in ["campaign.csv", "campaign.md", "campaign.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    // the diagnosis of the same campaign: its DEM runs are the replay's, from the cache
+    // the comparison half of the diagnosis (no candidates): its DEM runs are the
+    // replay's, from the cache (tests/diagnose_hidden.rs tries the candidates)
     let diag = tmp.path().join("diag_same");
     let json = tmp.path().join("same.json");
     run_ok(&[
@@ -111,6 +112,8 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
         diag.to_str().expect("path"),
         "--json",
         json.to_str().expect("path"),
+        "--candidates",
+        "none",
         "--quiet",
     ]);
     let d: serde_json::Value =
@@ -157,6 +160,8 @@ fn a_campaign_of_the_twin_s_own_physics_agrees_and_a_hidden_cohesion_is_flagged(
         sticky.to_str().expect("path"),
         "--out",
         diag.to_str().expect("path"),
+        "--candidates",
+        "none",
         "--quiet",
     ]);
     let d: serde_json::Value =

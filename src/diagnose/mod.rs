@@ -1,7 +1,10 @@
-//! `vibrotwin diagnose`, its first half: compare a campaign with its twin and see where
-//! the model fails. The twin's replay (`crate::twin`) gives, per run and per measure, the
-//! measured and predicted value with the combined uncertainty of the seed ensemble and the
-//! measurement; this module adds what a campaign shows that one run does not:
+//! `vibrotwin diagnose`: compare a campaign with its twin, see where the model fails,
+//! learn which physical effect is missing, add it and watch the error fall.
+//!
+//! This file is the comparison's campaign view. The twin's replay (`crate::twin`) gives,
+//! per run and per measure, the measured and predicted value with the combined
+//! uncertainty of the seed ensemble and the measurement; here is what a campaign shows
+//! that one run does not:
 //!
 //! - **where in time** each run departs from the band: the heap curve's residual in the
 //!   start-up, the steady (linear) part and the tail ([`phases`]);
@@ -10,19 +13,27 @@
 //!   threshold, is seen for what it is), and whether its size follows the drive (a trend
 //!   of the error against Γ). The runs share one pooled seed spread, whose error moves
 //!   every z together, so the sum is held against Student's t with the fewest degrees of
-//!   freedom among the runs, not against the normal: a campaign of the twin's own
-//!   physics with a seed spread known to 4 degrees of freedom must not look different
-//!   because that spread came out small;
-//! - a **verdict**: `nothing missing` when no measure differs, in no run and not over the
-//!   campaign; otherwise `unexplained`, with what differs. Naming the missing effect
-//!   (a library of candidate effects, their signatures and a ranking) is not built yet,
-//!   so the report says that no candidate was tried rather than guessing one.
+//!   freedom among the runs, not against the normal;
+//! - a first **verdict** from these tests alone (`nothing missing` or `unexplained`),
+//!   which stands when no candidate is tried (`--candidates none`).
 //!
-//! The pictures and tables are [`report`] and [`heatmap`].
+//! Which effect is missing: the candidate library ([`effects`]), their signatures
+//! ([`signatures`]), the fit and ranking past re-tuning ([`fit`], [`ranking`]), the
+//! experiment to run next ([`next`]), all driven by [`campaign`]; `--apply` is
+//! [`apply`]. The pictures and tables are [`report`], [`heatmap`] and [`gallery`].
 
+pub mod apply;
+pub mod campaign;
+pub mod effects;
+pub mod fit;
+pub mod gallery;
 pub mod heatmap;
+pub mod next;
 pub mod phases;
+pub mod ranking;
 pub mod report;
+mod report_effects;
+pub mod signatures;
 
 use crate::twin::compare::{two_sided_p, P_DIFFERS};
 use crate::twin::replay::RunTwin;
@@ -87,13 +98,27 @@ pub struct Diagnosis {
     pub findings: Vec<Finding>,
     pub runs: Vec<RunRow>,
     pub campaign: Vec<CampaignMeasure>,
-    /// Candidate effects tried (none yet: the effect library is not built).
+    /// Candidate effects tried (empty when the ranking was not asked for).
     pub candidates_tried: Vec<String>,
-    /// Candidates ranked by the share of the residual each explains, best first (empty
-    /// until there is a library).
-    pub ranking: Vec<serde_json::Value>,
-    /// The operating point to run next (none until candidates are ranked).
-    pub next_experiment: Option<String>,
+    /// Candidates ranked by the share of the residual each explains, best first.
+    pub ranking: Vec<ranking::Ranked>,
+    /// The operating point (and measurements) to run next.
+    pub next_experiment: Option<next::NextExperiment>,
+    /// The fit behind the ranking: re-tuning, what is not visible, what is left.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<ranking::Ranking>,
+    /// With `--apply`: the errors before and after (RMS z over every run and measure,
+    /// in the base twin's sigmas), on every run and on runs held out of the fit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_before: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_after: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_out_before: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_out_after: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub apply: Option<apply::Applied>,
 }
 
 /// Slope of y against x by least squares; None under three points or no spread in x.
@@ -204,8 +229,7 @@ pub fn diagnose(twins: &[RunTwin]) -> Diagnosis {
             "unexplained",
             format!(
                 "The model differs from the measurement: {}{}. No candidate effect was \
-                 tried (the effect library is not built yet), so what is missing is \
-                 unexplained.",
+                 tried, so what is missing is unexplained.",
                 what.join("; "),
                 if findings.len() > 6 { "; ..." } else { "" }
             ),
@@ -220,6 +244,12 @@ pub fn diagnose(twins: &[RunTwin]) -> Diagnosis {
         candidates_tried: Vec::new(),
         ranking: Vec::new(),
         next_experiment: None,
+        fit: None,
+        error_before: None,
+        error_after: None,
+        held_out_before: None,
+        held_out_after: None,
+        apply: None,
     }
 }
 

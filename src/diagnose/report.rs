@@ -2,6 +2,7 @@
 //! `diagnosis.html` with the same pictures embedded (one file to mail), and the JSON
 //! (`diagnosis.json`, or `--json FILE`) for scripts. Each file is written whole.
 
+use super::campaign::Ranked;
 use super::Diagnosis;
 use crate::twin::replay::RunTwin;
 use crate::twin::report::write_whole;
@@ -79,15 +80,7 @@ fn markdown(
          differs over the campaign at p < 0.0027. Phases: the heap residual's mean in the start-up, the \
          measured curve's linear part and the tail, in band widths (docs/DIAGNOSE.md).\n"
     );
-    let _ = writeln!(s, "## What is missing\n");
-    if d.candidates_tried.is_empty() {
-        let _ = writeln!(
-            s,
-            "No candidate effect was tried: the library of effects, their signatures and \
-             the ranking are not built yet. The table above says where the model fails; \
-             naming the effect is left to the user (docs/DIAGNOSE.md).\n"
-        );
-    }
+    super::report_effects::what_is_missing(&mut s, d, img)?;
     let _ = writeln!(s, "## The runs\n");
     for t in twins {
         let _ = writeln!(
@@ -102,8 +95,17 @@ fn markdown(
 
 /// Writes `diagnosis.md`, `diagnosis.html`, `heatmap.png` and the JSON into `out` (the
 /// twin's files are already in `out/twin/`).
-pub fn write(out: &Path, d: &Diagnosis, twins: &[RunTwin], json: &Path) -> Result<()> {
+pub fn write(
+    out: &Path,
+    d: &Diagnosis,
+    twins: &[RunTwin],
+    ranked: Option<&Ranked>,
+    json: &Path,
+) -> Result<()> {
     super::heatmap::png(&out.join("heatmap.png"), d)?;
+    if let Some(r) = ranked {
+        super::gallery::png(&out.join("signatures.png"), r)?;
+    }
     let md = markdown(d, twins, &|p| Ok(format!("![{p}]({p})")))?;
     write_whole(&out.join("diagnosis.md"), &md)?;
     let embedded = markdown(d, twins, &|p| {

@@ -260,7 +260,9 @@ pub fn synthesise(
             .collect();
         let seed = plant_seed(spec.campaign.seed, k) ^ 0x5EED_5E45_0000_0000;
         let disp = spec.laser.read(&|t| m.at(t).0, off, seed);
-        let heap = spec.heap_gauge.read(&t, &h, t_end, seed.wrapping_add(1));
+        // the truth model's own gauge and silo ([sensors]), then the bench's gauge
+        let read = truth.sensors.read(&t, &h);
+        let heap = spec.heap_gauge.read(&t, &read, t_end, seed.wrapping_add(1));
         let dir = out.join(&p.id);
         write_record(&dir, &spec.run_toml(k), &disp, &heap, &spec.motion)?;
         let kept = dir.join("truth");

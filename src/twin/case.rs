@@ -26,7 +26,7 @@ pub fn config(
     let tw = &model.twin;
     let count = r.fill.bead_count as usize;
     let margin = tw.pour_wall_margin_mm;
-    let cfg = SimConfig {
+    let mut cfg = SimConfig {
         run: RunSection {
             name: r.run.id.clone(),
             seed,
@@ -73,14 +73,14 @@ pub fn config(
             batch_interval_s: tw.pour_batch_interval_s,
             initial_velocity_mm_s: tw.pour_velocity_mm_s,
             bulk_volume_mm3: r.fill.bulk_volume_mm3,
-            diameter_spread: 0.0,
+            diameter_spread: model.particles.diameter_spread,
         },
         drive: DriveSection {
             amplitude_mm: r.drive.amplitude_mm,
             frequency_hz: r.drive.frequency_hz,
             phase_deg: 0.0,
             motion_csv: Some(motion_csv.display().to_string()),
-            cross_axis: None,
+            cross_axis: model.trough_motion.section(),
         },
         silo: SiloSection {
             diameter_mm: r.silo.diameter_mm,
@@ -89,6 +89,7 @@ pub fn config(
         output: OutputSection::default(),
         effects: model.effects.clone(),
     };
+    model.as_built.apply(&mut cfg);
     crate::config::validate(&cfg).with_context(|| {
         format!(
             "{}: the engine refuses this record's set-up (trough, fill or silo) with model '{}'",
@@ -96,6 +97,21 @@ pub fn config(
             model.name
         )
     })?;
+    Ok(cfg)
+}
+
+/// The config of the run `r` at its operating point as commanded: the trough moved by
+/// the commanded sine, not by a measured motion. The diagnosis's signatures are taken on
+/// these, so that they hold for every campaign on the same bench at the same points.
+pub fn nominal_config(
+    r: &RunToml,
+    origin: &Path,
+    model: &ModelFile,
+    seed: u64,
+    t_end_s: f64,
+) -> Result<SimConfig> {
+    let mut cfg = config(r, origin, model, Path::new("-"), seed, t_end_s)?;
+    cfg.drive.motion_csv = None;
     Ok(cfg)
 }
 

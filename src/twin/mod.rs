@@ -3,6 +3,7 @@
 //! the heap height in the record's own silo, and prediction and measurement are compared
 //! with the uncertainty of both.
 
+pub mod bench_model;
 pub mod case;
 pub mod compare;
 pub mod curve;

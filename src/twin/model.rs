@@ -4,6 +4,7 @@
 //! and how many seeds it runs. A model file is what a user edits to change the physics;
 //! a run record never holds model parameters, and a model file holds no geometry.
 
+pub use super::bench_model::{AsBuilt, SensorModel, TroughMotion};
 use crate::config::{ContactSection, EffectSection, WallMaterialSection};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -25,6 +26,15 @@ pub struct ModelFile {
     pub contact: ContactSection,
     #[serde(default)]
     pub effects: Vec<EffectSection>,
+    /// The trough as built against the record's drawing (neutral by default).
+    #[serde(default, skip_serializing_if = "AsBuilt::is_neutral")]
+    pub as_built: AsBuilt,
+    /// The trough's motion across its axis (none by default).
+    #[serde(default, skip_serializing_if = "TroughMotion::is_neutral")]
+    pub trough_motion: TroughMotion,
+    /// How the heap gauge reads the silo (exactly by default).
+    #[serde(default, skip_serializing_if = "SensorModel::is_neutral")]
+    pub sensors: SensorModel,
     #[serde(default)]
     pub twin: TwinSettings,
 }
@@ -35,6 +45,14 @@ pub struct BeadMaterial {
     pub density_kg_m3: f64,
     pub shear_modulus_pa: f64,
     pub poisson_ratio: f64,
+    /// Polydispersity: diameters drawn uniformly within the record's `bead_diameter_mm
+    /// * (1 +- diameter_spread)`; 0, one size, by default.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub diameter_spread: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// How the twin recreates a run (numerics and procedure, not physics).
@@ -237,6 +255,13 @@ impl ModelFile {
                 "twin.pour_wall_margin_mm = {}: must be zero or positive",
                 t.pour_wall_margin_mm
             );
+        }
+        self.as_built.check()?;
+        self.trough_motion.check()?;
+        self.sensors.check()?;
+        let s = self.particles.diameter_spread;
+        if !(s.is_finite() && (0.0..0.5).contains(&s)) {
+            bail!("particles.diameter_spread = {s}: must be at least 0 and below 0.5");
         }
         if t.seeds == 0 {
             bail!("twin.seeds = 0: the ensemble needs at least one seed");

@@ -144,18 +144,7 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
                 .ok_or_else(|| anyhow::anyhow!("missing DEM run"))?;
             dirs.push(dem_dir);
 
-            curves.push(Curve {
-                t: rows
-                    .iter()
-                    .filter(|r| r.t_s >= -1e-9)
-                    .map(|r| r.t_s)
-                    .collect(),
-                h: rows
-                    .iter()
-                    .filter(|r| r.t_s >= -1e-9)
-                    .map(|r| r.heap_height_mm)
-                    .collect(),
-            });
+            curves.push(gauge_curve(&rows, &opts.model));
         }
         let measured = Curve {
             t: rec.heap.iter().map(|h| h.0).collect(),
@@ -196,6 +185,23 @@ pub fn replay(records: &[RunRecord], opts: &ReplayOptions) -> Result<Vec<RunTwin
         super::report::write_campaign(&opts.out, &out)?;
     }
     Ok(out)
+}
+
+/// The heap of a DEM run's rows from the drive's start as the model's gauge reads it
+/// (`[sensors]`; exactly the DEM's heap by default).
+pub fn gauge_curve(rows: &[crate::measures::Row], model: &ModelFile) -> Curve {
+    let t: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.t_s >= -1e-9)
+        .map(|r| r.t_s)
+        .collect();
+    let h: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.t_s >= -1e-9)
+        .map(|r| r.heap_height_mm)
+        .collect();
+    let h = model.sensors.read(&t, &h);
+    Curve { t, h }
 }
 
 /// The model's spread prior, its relative spreads scaled from the fill it was measured

@@ -1,0 +1,225 @@
+//! The diagnosis of a campaign from its replay to its ranking: which variants of the
+//! model are run (the model as it stands, each base parameter and each candidate at its
+//! probe strength), their signatures, the fit and the next experiment; and, with a
+//! reference campaign, the calibration of the base parameters on it first.
+
+use super::effects::{base::BASE, Effect, EffectInfo};
+use super::next::{self, NextExperiment};
+use super::ranking::{self, Problem, Ranking, Retuned};
+use super::signatures::{self, Readings, Variant};
+use crate::record::RunRecord;
+use crate::twin::model::ModelFile;
+use crate::twin::replay::RunTwin;
+use crate::twin::runs::DemOptions;
+use anyhow::{bail, Context, Result};
+
+/// The variants to run: the model as it stands first, then (with `retune`) the base
+/// parameters, then the candidates; and which column of the problem each of the latter
+/// two is.
+pub struct Plan {
+    pub variants: Vec<Variant>,
+    pub base: Vec<(usize, EffectInfo)>,
+    pub candidates: Vec<(usize, EffectInfo)>,
+}
+
+impl Plan {
+    pub fn new(model: &ModelFile, retune: bool, candidates: &[&dyn Effect]) -> Result<Plan> {
+        let mut variants = vec![Variant {
+            label: "nominal".into(),
+            model: model.clone(),
+        }];
+        let mut base = Vec::new();
+        if retune {
+            for e in BASE {
+                let i = e.info();
+                base.push((variants.len() - 1, i));
+                variants.push(Variant::of(model, *e, i.probe, i.name.into())?);
+            }
+        }
+        let mut cands = Vec::new();
+        for e in candidates {
+            let i = e.info();
+            cands.push((variants.len() - 1, i));
+            variants.push(Variant::of(model, *e, i.probe, i.name.into())?);
+        }
+        Ok(Plan {
+            variants,
+            base,
+            candidates: cands,
+        })
+    }
+
+    /// DEM runs the signatures ask for at most (variants that change only the gauge's
+    /// reading share the nominal's; cached runs cost nothing).
+    pub fn dem_runs(&self, records: usize, seeds: usize) -> usize {
+        let dem_variants = self
+            .variants
+            .iter()
+            .filter(|v| {
+                let mut m = v.model.clone();
+                m.sensors = Default::default();
+                let mut n = self.variants[0].model.clone();
+                n.sensors = Default::default();
+                v.label == "nominal" || m != n
+            })
+            .count();
+        dem_variants * records * seeds
+    }
+}
+
+/// The ensemble's first `n` seeds (the replay's own: common random numbers).
+pub fn seeds(model: &ModelFile, n: usize) -> Vec<u64> {
+    (0..n).map(|k| model.twin.seed_k(k)).collect()
+}
+
+/// Everything the ranking made, for the report and for `--apply`.
+pub struct Ranked {
+    pub plan: Plan,
+    pub readings: Readings,
+    pub problem: Problem,
+    pub ranking: Ranking,
+    pub next: Option<NextExperiment>,
+}
+
+/// Signatures, fit, ranking and next experiment of a replayed campaign.
+pub fn rank(
+    records: &[RunRecord],
+    twins: &[RunTwin],
+    plan: Plan,
+    signature_seeds: &[u64],
+    dem: &DemOptions,
+) -> Result<Ranked> {
+    let readings = signatures::read_all(records, &plan.variants, signature_seeds, dem)
+        .context("the candidates' signatures")?;
+    let problem = Problem::build(twins, &readings, signature_seeds.len());
+    if problem.rows.is_empty() {
+        bail!("no run of the campaign has a measure both measured and predicted to fit");
+    }
+    let Some(ranking) = ranking::rank(&problem, &plan.base, &plan.candidates) else {
+        bail!("the fit's equations are singular: the signatures are degenerate");
+    };
+    // the best and what it is confused with, at their fitted strengths
+    let next = match (ranking.verdict.as_str(), ranking.ranking.first()) {
+        ("nothing missing", _) | (_, None) => None,
+        (_, Some(best)) => {
+            let mut names = vec![best.effect.clone()];
+            names.extend(best.confusable_with.iter().cloned());
+            let chosen: Vec<(usize, EffectInfo, f64)> = names
+                .iter()
+                .filter_map(|n| {
+                    let (col, info) = plan.candidates.iter().find(|(_, i)| i.name == n)?;
+                    let r = ranking.ranking.iter().find(|r| &r.effect == n)?;
+                    // a candidate fitted to zero would show nothing: take its probe
+                    let s = if r.strength == 0.0 { info.probe } else { r.strength };
+                    Some((col + 1, *info, s))
+                })
+                .collect();
+            next::suggest(twins, &readings, &chosen)
+        }
+    };
+    Ok(Ranked {
+        plan,
+        readings,
+        problem,
+        ranking,
+        next,
+    })
+}
+
+/// `model` with the base parameters changed by `changes` (in [`BASE`]'s order, those
+/// given) and `effect` at `strength` added.
+pub fn changed_model(
+    model: &ModelFile,
+    changes: &[Retuned],
+    effect: Option<(&dyn Effect, f64)>,
+) -> Result<ModelFile> {
+    let mut m = model.clone();
+    for c in changes {
+        let Some(e) = BASE.iter().find(|e| e.info().name == c.parameter) else {
+            bail!("no base parameter '{}'", c.parameter);
+        };
+        e.apply(&mut m, c.change)
+            .with_context(|| format!("re-tuning {} by {:+.4}", c.parameter, c.change))?;
+    }
+    if let Some((e, s)) = effect {
+        e.apply(&mut m, s)
+            .with_context(|| format!("{} at strength {s}", e.info().name))?;
+        m.name = format!("{}+{}", model.name, e.info().name);
+    }
+    m.notes = format!(
+        "{}; refitted by vibrotwin diagnose: {}{}",
+        model.notes,
+        changes
+            .iter()
+            .map(|c| format!("{} {:+.4}", c.parameter, c.change))
+            .collect::<Vec<_>>()
+            .join(", "),
+        effect.map_or(String::new(), |(e, s)| format!(", {} {s:.5}", e.info().name))
+    );
+    Ok(m)
+}
+
+/// Calibrates the base parameters on a reference campaign's replay: the model with them
+/// re-tuned (no candidate), and the changes.
+pub fn calibrate(
+    records: &[RunRecord],
+    twins: &[RunTwin],
+    model: &ModelFile,
+    signature_seeds: &[u64],
+    dem: &DemOptions,
+) -> Result<(ModelFile, Vec<Retuned>)> {
+    let plan = Plan::new(model, true, &[])?;
+    let readings = signatures::read_all(records, &plan.variants, signature_seeds, dem)
+        .context("the base parameters' signatures on the reference")?;
+    let problem = Problem::build(twins, &readings, signature_seeds.len());
+    let Some(f) = ranking::fit_with(&problem, &problem.y(), &plan.base, None) else {
+        bail!("the reference's fit is singular");
+    };
+    let changes: Vec<Retuned> = plan
+        .base
+        .iter()
+        .zip(f.base.iter().zip(&f.base_sd))
+        .map(|((_, i), (c, sd))| Retuned {
+            parameter: i.name.into(),
+            change: *c,
+            sd: *sd,
+        })
+        .collect();
+    let m = changed_model(model, &changes, None)?;
+    Ok((m, changes))
+}
+
+/// The whole diagnosis of replayable records: the twin's replay, where it fails, and
+/// (with candidates) the ranking. The CLI's `diagnose` and the tests call this.
+pub fn run(
+    records: &[RunRecord],
+    opts: &crate::twin::replay::ReplayOptions,
+    candidates: &[&dyn Effect],
+    retune: bool,
+    signature_seeds: usize,
+) -> Result<(Vec<RunTwin>, super::Diagnosis, Option<Ranked>)> {
+    let twins = crate::twin::replay::replay(records, opts)?;
+    let mut d = super::diagnose(&twins);
+    if candidates.is_empty() {
+        return Ok((twins, d, None));
+    }
+    let sig_seeds = seeds(&opts.model, signature_seeds.clamp(1, opts.seeds.max(1)));
+    let plan = Plan::new(&opts.model, retune, candidates)?;
+    let r = rank(records, &twins, plan, &sig_seeds, &opts.dem)?;
+    d.verdict = r.ranking.verdict.clone();
+    d.summary = r.ranking.summary.clone();
+    d.candidates_tried = candidates.iter().map(|c| c.info().name.to_string()).collect();
+    d.ranking = r.ranking.ranking.clone();
+    d.next_experiment = r.next.clone();
+    d.fit = Some(r.ranking.clone());
+    Ok((twins, d, Some(r)))
+}
+
+/// Fills the diagnosis's `--apply` fields from what applying did.
+pub fn record_applied(d: &mut super::Diagnosis, a: super::apply::Applied) {
+    d.error_before = Some(a.error_before);
+    d.error_after = Some(a.error_after);
+    d.held_out_before = Some(a.held_out_before);
+    d.held_out_after = Some(a.held_out_after);
+    d.apply = Some(a);
+}

@@ -1,0 +1,205 @@
+//! The diagnosis on campaigns with a known truth (configs/campaigns/hidden/, the micro
+//! trough at three operating points): each hidden effect of the library is ranked first
+//! (or in the first's confusable set) and applying it cuts the held-out error by half; a
+//! campaign with nothing hidden, or with an effect too weak to matter, gives `nothing
+//! missing`; one with an effect outside the library gives `unexplained`; and campaigns
+//! made by LIGGGHTS (tests/fixtures/liggghts_micro), not by this engine, are diagnosed
+//! alike. The campaigns share one bench, so the first test's signatures serve them all:
+//! the tests take turns (a lock) on one cache.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+
+static TURN: Mutex<()> = Mutex::new(());
+
+fn tmp() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("diagnose_hidden");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("tmp");
+        dir
+    })
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_vibrotwin"))
+        .env("VIBROTWIN_SWEEP_CACHE", tmp().join("cache"))
+        .args(args)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "vibrotwin {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Synthesises the campaign `name` and diagnoses it (with `extra` arguments); returns
+/// the JSON and what was printed.
+fn diagnose(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let spec = root.join(format!("configs/campaigns/hidden/{name}.toml"));
+    let records = tmp().join(name);
+    if !records.exists() {
+        run_ok(&[
+            "synth",
+            spec.to_str().expect("path"),
+            "--out",
+            records.to_str().expect("path"),
+            "--quiet",
+        ]);
+    }
+    let out = tmp().join(format!("{name}_diagnosis{}", extra.join("").replace(['-', ','], "_")));
+    let mut args = vec![
+        "diagnose",
+        records.to_str().expect("path"),
+        "--out",
+        out.to_str().expect("path"),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let printed = run_ok(&args);
+    let text = std::fs::read_to_string(out.join("diagnosis.json")).expect("diagnosis.json");
+    (serde_json::from_str(&text).expect("json"), printed)
+}
+
+/// The hidden effect is ranked first, or is in the first's confusable set.
+fn found(d: &serde_json::Value, effect: &str) -> bool {
+    let Some(best) = d["ranking"].get(0) else {
+        return false;
+    };
+    best["effect"] == effect
+        || best["confusable_with"]
+            .as_array()
+            .is_some_and(|c| c.iter().any(|e| e == effect))
+}
+
+fn check_found_and_applied(name: &str, effect: &str) {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let (d, printed) = diagnose(name, &["--apply", effect]);
+    assert_eq!(d["verdict"], "effect", "{name}: {printed}\n{:#}", d["fit"]);
+    assert!(found(&d, effect), "{name}: {effect} not first: {:#}", d["ranking"]);
+    let before = d["held_out_before"].as_f64().expect("held_out_before");
+    let after = d["held_out_after"].as_f64().expect("held_out_after");
+    assert!(
+        after <= 0.5 * before,
+        "{name}: applying {effect} took the held-out error from {before:.2} to {after:.2} only"
+    );
+    assert!(d["next_experiment"].is_object(), "{name}: {:#}", d["next_experiment"]);
+    let model = d["apply"]["model_file"].as_str().expect("model file");
+    assert!(Path::new(model).is_file());
+}
+
+#[test]
+fn a_hidden_gauge_gain_is_found_and_applying_it_cuts_the_error() {
+    check_found_and_applied("micro_gauge_gain", "gauge_gain");
+}
+
+#[test]
+fn a_hidden_gauge_lag_is_found_and_applying_it_cuts_the_error() {
+    check_found_and_applied("micro_gauge_lag", "gauge_lag");
+}
+
+#[test]
+fn hidden_low_teeth_are_found_and_applying_them_cuts_the_error() {
+    check_found_and_applied("micro_tooth_height", "tooth_height");
+}
+
+#[test]
+fn a_hidden_cohesion_is_found_and_applying_it_cuts_the_error() {
+    check_found_and_applied("micro_cohesion", "cohesion");
+}
+
+#[test]
+fn nothing_hidden_and_too_weak_to_matter_are_nothing_missing() {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    for name in ["micro_none", "micro_weak"] {
+        let (d, printed) = diagnose(name, &[]);
+        assert_eq!(d["verdict"], "nothing missing", "{name}: {printed}");
+    }
+}
+
+// docs/ADDING-AN-EFFECT.md's worked example, compiled as the page shows it: its file
+// is included where it would sit (`crate::diagnose::effects`), with the crate's paths
+// the file uses pointing at the library's.
+mod twin {
+    pub use vibrotwin::twin::*;
+}
+mod effects {
+    pub use vibrotwin::diagnose::effects::{Effect, EffectInfo};
+    #[path = "../../docs/examples/inclination_error.rs"]
+    pub mod inclination_error;
+}
+
+/// The tutorial's steps: a campaign with the trough 3 degrees steeper than recorded is
+/// `unexplained` by the library; with the new effect added it is found, and applying it
+/// cuts the held-out error by half.
+#[test]
+fn an_effect_outside_the_library_is_unexplained_until_it_is_added() {
+    use vibrotwin::diagnose::{apply, campaign, effects::Effect, effects::LIBRARY};
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let (d, printed) = diagnose("micro_inclination", &[]);
+    assert_eq!(d["verdict"], "unexplained", "{printed}\n{:#}", d["fit"]);
+
+    // the page's code block is the file compiled here
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let page = std::fs::read_to_string(root.join("docs/ADDING-AN-EFFECT.md")).expect("page");
+    let file = std::fs::read_to_string(root.join("docs/examples/inclination_error.rs"))
+        .expect("example");
+    assert!(page.contains(&format!("```rust\n{file}```")), "the page's code is not the file");
+
+    // the registry line: the library and the new effect
+    let added = effects::inclination_error::InclinationError;
+    let mut library: Vec<&dyn Effect> = LIBRARY.to_vec();
+    library.push(&added);
+    let records: Vec<_> = vibrotwin::twin::replay::find_runs(&tmp().join("micro_inclination"))
+        .expect("runs")
+        .iter()
+        .map(|r| vibrotwin::record::read_run(r).expect("record"))
+        .collect();
+    let model = vibrotwin::twin::model::ModelFile::load(None, &[]).expect("paper");
+    let opts = vibrotwin::twin::replay::ReplayOptions {
+        seeds: model.twin.seeds,
+        model,
+        model_origin: "paper".into(),
+        out: tmp().join("tutorial"),
+        motion: vibrotwin::twin::wall_motion::Settings::default(),
+        sensor_default: None,
+        dem: vibrotwin::twin::runs::DemOptions {
+            jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            cache_dir: tmp().join("cache"),
+            progress: false,
+            stop: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+        },
+    };
+    let (twins, d, ranked) = campaign::run(&records, &opts, &library, true, 2).expect("diagnosis");
+    let ranked = ranked.expect("ranked");
+    let best = &d.ranking[0];
+    assert!(
+        best.effect == "inclination_error"
+            || best.confusable_with.iter().any(|e| e == "inclination_error"),
+        "{:#?}",
+        d.ranking
+    );
+    let a = apply::apply(&added, &ranked, &records, &twins, &opts.model, &opts, &tmp().join("tutorial"))
+        .expect("applied");
+    assert!(
+        a.held_out_after <= 0.5 * a.held_out_before,
+        "held out {:.2} -> {:.2}",
+        a.held_out_before,
+        a.held_out_after
+    );
+    assert!((a.strength - 3.0).abs() < 1.5, "fitted {} degrees", a.strength);
+}
+
+#[test]
+fn peer_made_campaigns_are_diagnosed_past_a_base_model_that_is_not_the_plant() {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let (d, printed) = diagnose("liggghts_micro", &[]);
+    assert_eq!(d["verdict"], "nothing missing", "LIGGGHTS alone: {printed}");
+    drop(_turn);
+    check_found_and_applied("liggghts_micro_gauge_gain", "gauge_gain");
+}
