@@ -79,6 +79,7 @@ pub fn build(c: &SimConfig) -> Result<Scenario> {
         start: 0.0,
         interval: f.batch_interval_s,
         radius: 0.5 * d,
+        radius_spread: f.diameter_spread,
         material: glass,
         velocity: Vec3::new(v[0], v[1], v[2]) * MM,
         seed: c.run.seed,

@@ -59,6 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         start: 0.0,
         interval: 0.005,
         radius: 0.25 * mm,
+        radius_spread: 0.0,
         material: glass,
         velocity: Vec3::new(0.0, 0.0, -0.05),
         seed: 7,

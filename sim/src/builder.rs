@@ -217,10 +217,12 @@ impl SimulationBuilder {
         }
         for (k, s) in self.inserters.iter().enumerate() {
             s.validate()?;
-            radii.push((
-                s.radius,
-                mat(s.material, &format!("insertion[{k}].material"))?,
-            ));
+            // an inserter's smallest size sets its Rayleigh time, its largest the skin
+            let m = mat(s.material, &format!("insertion[{k}].material"))?;
+            radii.push((s.radius_min(), m));
+            if s.radius_spread > 0.0 {
+                radii.push((s.radius_max(), m));
+            }
         }
         for w in &self.walls {
             mat(w.material, &format!("walls.{}.material", w.name))?;
@@ -285,5 +287,57 @@ impl SimulationBuilder {
         sim.set_spatial_sort(self.spatial_sort);
         sim.set_wall_lists(self.wall_lists);
         Ok(sim)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::material::PairCoefficients;
+    use crate::physics::timestep::rayleigh_time;
+
+    /// A fill of beads of radius 0.25 mm, spread `spread`, with step `step`.
+    fn fill(spread: f64, step: TimeStep) -> Result<Simulation, SimError> {
+        let mut b = SimulationBuilder::new();
+        let g = b.material(Material::from_shear_modulus(2468.0, 5e7, 0.23));
+        b.pair(
+            g,
+            g,
+            PairCoefficients {
+                restitution: 0.9,
+                friction: 0.8,
+                rolling_friction: 0.03,
+            },
+        );
+        b.insertion(InsertionSpec {
+            region_lo: Vec3::zeros(),
+            region_hi: Vec3::repeat(0.01),
+            count: 10,
+            rate: 1000.0,
+            start: 0.0,
+            interval: 0.01,
+            radius: 0.25e-3,
+            radius_spread: spread,
+            material: g,
+            velocity: Vec3::zeros(),
+            seed: 1,
+            attempts: 100,
+        });
+        b.time_step(step);
+        b.build()
+    }
+
+    #[test]
+    fn a_spread_fill_takes_its_step_from_the_smallest_size() {
+        let glass = Material::from_shear_modulus(2468.0, 5e7, 0.23);
+        let sim = fill(0.2, TimeStep::RayleighFraction(0.25)).expect("builds");
+        let t_small = rayleigh_time(0.8 * 0.25e-3, &glass);
+        assert!((sim.time_step().dt - 0.25 * t_small).abs() < 1e-12 * t_small);
+        // a step inside the one-size Rayleigh time but past the smallest bead's
+        let dt = 0.9 * rayleigh_time(0.25e-3, &glass);
+        assert!(dt > t_small);
+        fill(0.0, TimeStep::Fixed(dt)).expect("fits one size");
+        let err = fill(0.2, TimeStep::Fixed(dt)).expect_err("too big for the small ones");
+        assert!(matches!(err, SimError::TimeStepTooLarge { .. }), "{err}");
     }
 }

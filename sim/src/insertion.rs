@@ -1,6 +1,8 @@
 //! Insertion: particles go into a box region at a given rate, in batches, at random
 //! positions that overlap neither existing particles nor each other (as LIGGGHTS's
 //! `insert/rate/region` does). The random stream is seeded, so a run is repeatable.
+//! Beads of one size, or of sizes drawn uniformly about it (polydispersity,
+//! [`InsertionSpec::radius_spread`]).
 
 use crate::error::SimError;
 use crate::particles::{NewParticle, Particles};
@@ -21,6 +23,12 @@ pub struct InsertionSpec {
     /// Time between batches (s).
     pub interval: f64,
     pub radius: f64,
+    /// Polydispersity: each particle's radius is drawn uniformly within
+    /// `radius * (1 +- radius_spread)`, in [0, 0.5); 0 (the default) is one size, and
+    /// then no random number is drawn for the radius, so the stream of positions is
+    /// that of a one-size fill.
+    #[serde(default)]
+    pub radius_spread: f64,
     pub material: MaterialId,
     pub velocity: Vec3,
     pub seed: u64,
@@ -29,12 +37,28 @@ pub struct InsertionSpec {
 }
 
 impl InsertionSpec {
+    /// The smallest radius a particle may be drawn with.
+    pub fn radius_min(&self) -> f64 {
+        self.radius * (1.0 - self.radius_spread)
+    }
+
+    /// The largest radius a particle may be drawn with.
+    pub fn radius_max(&self) -> f64 {
+        self.radius * (1.0 + self.radius_spread)
+    }
+
     pub fn validate(&self) -> Result<(), SimError> {
         let f = "insertion";
         if !(self.radius > 0.0 && self.radius.is_finite()) {
             return Err(SimError::invalid(format!("{f}.radius"), "must be > 0"));
         }
-        let inner = self.region_hi - self.region_lo - Vec3::repeat(2.0 * self.radius);
+        if !(self.radius_spread >= 0.0 && self.radius_spread < 0.5) {
+            return Err(SimError::invalid(
+                format!("{f}.radius_spread"),
+                format!("must lie in [0, 0.5), got {}", self.radius_spread),
+            ));
+        }
+        let inner = self.region_hi - self.region_lo - Vec3::repeat(2.0 * self.radius_max());
         if inner.iter().any(|&c| c.is_nan() || c < 0.0) {
             return Err(SimError::invalid(
                 format!("{f}.region"),
@@ -111,10 +135,14 @@ impl Inserter {
             return 0;
         }
         let want = target - self.inserted;
-        let r = s.radius;
-        let (lo, hi) = (s.region_lo + Vec3::repeat(r), s.region_hi - Vec3::repeat(r));
+        // the region shrunk by the largest radius, so that any drawn size fits
+        let r_max = s.radius_max();
+        let (lo, hi) = (
+            s.region_lo + Vec3::repeat(r_max),
+            s.region_hi - Vec3::repeat(r_max),
+        );
         self.near.clear();
-        let reach = Vec3::repeat(r + particles.radius.iter().cloned().fold(r, f64::max));
+        let reach = Vec3::repeat(r_max + particles.radius.iter().cloned().fold(r_max, f64::max));
         let (blo, bhi) = (s.region_lo - reach, s.region_hi + reach);
         for i in 0..particles.len() {
             let p = particles.pos.get(i);
@@ -124,6 +152,14 @@ impl Inserter {
         }
         let mut placed = 0;
         'each: for _ in 0..want {
+            // one size per particle, kept over its tries (drawn per try, the small ones
+            // would be favoured in a dense fill)
+            let r = if s.radius_spread > 0.0 {
+                let e = s.radius_spread;
+                s.radius * (1.0 + self.rng.gen_range(-e..=e))
+            } else {
+                s.radius
+            };
             for _ in 0..s.attempts {
                 let p = Vec3::new(
                     self.rng.gen_range(lo.x..=hi.x),
@@ -177,6 +213,7 @@ mod tests {
             start: 0.0,
             interval: 0.01,
             radius: 0.25e-3,
+            radius_spread: 0.0,
             material: 0,
             velocity: Vec3::new(0.0, 0.0, -0.05),
             seed: 7,
@@ -210,6 +247,81 @@ mod tests {
             p.pos
         };
         assert_eq!(run(), run());
+    }
+
+    /// Two batches of `s`, the particles as placed.
+    fn two_batches(s: InsertionSpec) -> Particles {
+        let mut ins = Inserter::new(s).expect("valid");
+        let mut p = Particles::default();
+        let mut id = 0;
+        ins.run(0.0, &mut p, 2468.0, Vec3::zeros(), &mut id);
+        ins.run(0.01, &mut p, 2468.0, Vec3::zeros(), &mut id);
+        p
+    }
+
+    #[test]
+    fn one_size_fill_places_as_before_the_spread_existed() {
+        // positions (bits) of particles 0, 1, 14 and 29 of two batches, taken from the
+        // inserter before `radius_spread` was added: spread 0 draws no radius, so the
+        // stream of positions is the same to the bit
+        let golden: [(usize, [u64; 3]); 4] = [
+            (0, [0x3fa49cf1992e0ac2, 0x3f640d0e3bf0e89e, 0x3f71e24c348ab329]),
+            (1, [0x3facf1dc8bb45c90, 0x3f742821f7611053, 0x3f69df636cd81f4d]),
+            (14, [0x3fae7e4040d0bf34, 0x3f6380650ca4ff06, 0x3f6c20c5d58fa6f1]),
+            (29, [0x3facb466b2b30777, 0x3f757f93037ff516, 0x3f5b4f649d48ea1e]),
+        ];
+        let p = two_batches(spec());
+        assert_eq!(p.len(), 30);
+        for (i, bits) in golden {
+            let q = p.pos.get(i);
+            assert_eq!([q.x, q.y, q.z].map(f64::to_bits), bits, "particle {i}");
+            assert_eq!(p.radius[i], 0.25e-3);
+        }
+    }
+
+    #[test]
+    fn spread_radii_are_uniform_within_bounds_without_overlap() {
+        let mut s = spec();
+        s.radius_spread = 0.2;
+        s.rate = 30_000.0; // 300 a batch
+        let (r, e) = (s.radius, s.radius_spread);
+        let p = two_batches(s.clone());
+        let n = p.len();
+        assert_eq!(n, 600);
+        for i in 0..n {
+            let ri = p.radius[i];
+            assert!(ri >= r * (1.0 - e) && ri <= r * (1.0 + e), "radius {ri}");
+            // inside the region by its own radius (by the largest one, in fact)
+            let q = p.pos.get(i);
+            for k in 0..3 {
+                assert!(q[k] - ri >= s.region_lo[k] && q[k] + ri <= s.region_hi[k]);
+            }
+            for j in i + 1..n {
+                let d = (q - p.pos.get(j)).norm();
+                assert!(d >= ri + p.radius[j], "{i} and {j} overlap");
+            }
+        }
+        // uniform on r (1 +- e): mean r, standard deviation r e / sqrt(3); with 600
+        // draws the sample's are within 1 % (4 sigma: sigma = r e / sqrt(3 * 600)) and
+        // 10 % (about 4 sigma) of them
+        let mean = p.radius.iter().sum::<f64>() / n as f64;
+        let sd = (p.radius.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let sd_uniform = r * e / 3f64.sqrt();
+        assert!((mean - r).abs() < 0.01 * r, "mean {mean}");
+        assert!((sd - sd_uniform).abs() < 0.1 * sd_uniform, "sd {sd} vs {sd_uniform}");
+        // the mass follows each particle's own size
+        let m = |i: usize| 2468.0 * 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
+        assert!((p.mass[7] - m(7)).abs() < 1e-12 * m(7));
+    }
+
+    #[test]
+    fn spread_outside_its_range_is_refused_by_name() {
+        for bad in [-0.1, 0.5, f64::NAN] {
+            let mut s = spec();
+            s.radius_spread = bad;
+            let err = Inserter::new(s).expect_err("bad spread");
+            assert!(err.to_string().contains("insertion.radius_spread"), "{err}");
+        }
     }
 
     #[test]

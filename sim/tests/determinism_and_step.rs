@@ -56,6 +56,7 @@ fn trough_case_lists(threads: usize, seed: u64, short_cuts: bool, lists: WallLis
         start: 0.0,
         interval: 0.001,
         radius: 0.25e-3,
+        radius_spread: 0.0,
         material: g,
         velocity: Vec3::new(0.0, 0.0, -0.05),
         seed,

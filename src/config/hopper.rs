@@ -218,7 +218,8 @@ pub(crate) fn validate(c: &SimConfig, h: &HopperSection) -> Result<()> {
     if !(1..=64).contains(&h.sectors) {
         bail!("hopper.sectors = {}: must lie in 1..=64", h.sectors);
     }
-    validate_fill(&c.fill, h, d)?;
+    // the largest bead a spread fill may draw must fit
+    validate_fill(&c.fill, h, d * (1.0 + c.fill.diameter_spread))?;
     let t = &c.time;
     let fill_time = c.fill.count as f64 / c.fill.rate_per_s;
     if fill_time > t.generation_s {
@@ -246,7 +247,8 @@ pub(crate) fn validate(c: &SimConfig, h: &HopperSection) -> Result<()> {
     Ok(())
 }
 
-/// The fill region must lie inside the hopper, a bead radius clear of its wall.
+/// The fill region must lie inside the hopper, a bead radius clear of its wall (`d`: the
+/// diameter of the largest bead the fill may draw).
 fn validate_fill(f: &FillSection, h: &HopperSection, d: f64) -> Result<()> {
     let ry = f
         .region_y_mm

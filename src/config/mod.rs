@@ -49,3 +49,5 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<SimConfig> {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_knobs;

@@ -74,6 +74,14 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     positive(w.shear_modulus_pa, "wall_material.shear_modulus_pa")?;
     poisson(w.poisson_ratio, "wall_material.poisson_ratio")?;
 
+    let spread = c.fill.diameter_spread;
+    if !(0.0..0.5).contains(&spread) {
+        bail!(
+            "fill.diameter_spread = {spread}: must lie in [0, 0.5) (a fraction of \
+             particles.diameter_mm either way)"
+        );
+    }
+
     // the parts, their parameters and the pair values, by the engine's registry
     super::contact::check(c)?;
     super::hopper::validate_environment(c)?;
@@ -161,13 +169,15 @@ pub fn validate(c: &SimConfig) -> Result<()> {
         "the space between the tooth tips and the cover",
     )?;
     let ry = f.region_y_mm.unwrap_or([0.0, tr.width_mm]);
+    // the largest bead a spread fill may draw must fit
+    let d_max = d * (1.0 + spread);
     for (r, name) in [
         (f.region_x_mm, "fill.region_x_mm"),
         (ry, "fill.region_y_mm"),
         (f.region_z_mm, "fill.region_z_mm"),
     ] {
-        if r[1] - r[0] < d {
-            bail!("{name} = {r:?}: narrower than one bead ({d} mm)");
+        if r[1] - r[0] < d_max {
+            bail!("{name} = {r:?}: narrower than one bead ({d_max} mm)");
         }
     }
     positive(f.rate_per_s, "fill.rate_per_s")?;

@@ -7,8 +7,10 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// The layout of `checkpoint.bin`: 2 since contact histories are 4 slots, not 8.
-const FORMAT: &str = "vibrotwin-checkpoint/2";
+/// The layout of `checkpoint.bin`: 2 since contact histories are 4 slots, not 8; 3 since
+/// an inserter has a radius spread (bincode reads fields by position, so a layout-2 file
+/// cannot be read as one with the spread 0).
+const FORMAT: &str = "vibrotwin-checkpoint/3";
 
 #[derive(Debug, Serialize, Deserialize)]
 pub(crate) struct RunCheckpoint {
