@@ -7,7 +7,7 @@ use crate::config::SimConfig;
 use anyhow::{Context, Result};
 use sim::insertion::InsertionSpec;
 use sim::physics::contact::PartParams;
-use sim::physics::motion::{Harmonic, HarmonicTerm, Tabulated, WallMotion};
+use sim::physics::motion::{CrossAxis, Harmonic, HarmonicTerm, Tabulated, WallMotion};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::Trough;
 use sim::world::Sink;
@@ -193,8 +193,24 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
 }
 
 /// The trough's motion from the drive's start: the commanded sine, or the motion file
-/// (the twin's reconstruction of a measured motion) when the config names one.
+/// (the twin's reconstruction of a measured motion) when the config names one; with
+/// `drive.cross_axis` (a fraction not 0), that motion with its delayed copies along the
+/// floor's normal and across the trough ([`CrossAxis`]).
 fn drive_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
+    let axial = axial_motion(c, start)?;
+    match &c.drive.cross_axis {
+        Some(x) if x.normal_fraction != 0.0 || x.lateral_fraction != 0.0 => {
+            let delay = x.phase_deg / 360.0 / c.drive.frequency_hz;
+            let m = CrossAxis::new(axial, x.normal_fraction, x.lateral_fraction, delay)
+                .context("drive.cross_axis")?;
+            Ok(Box::new(m))
+        }
+        _ => Ok(axial),
+    }
+}
+
+/// The drive's motion along the trough's axis.
+fn axial_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
     if let Some(path) = &c.drive.motion_csv {
         let nodes = crate::twin::motion_file::read(std::path::Path::new(path))
             .with_context(|| format!("drive.motion_csv = {path}"))?;
@@ -214,3 +230,6 @@ fn drive_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
     .context("drive")?;
     Ok(Box::new(drive))
 }
+
+#[cfg(test)]
+mod tests;

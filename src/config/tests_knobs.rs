@@ -54,3 +54,29 @@ fn a_diameter_spread_outside_its_range_is_refused_by_name() {
     );
     assert!(e.contains("fill.region_z_mm"), "{e}");
 }
+
+#[test]
+fn bad_cross_axis_values_are_refused_by_name() {
+    for (set, field) in [
+        (
+            "drive.cross_axis.normal_fraction=1.5",
+            "drive.cross_axis.normal_fraction",
+        ),
+        (
+            "drive.cross_axis.lateral_fraction=nan",
+            "drive.cross_axis.lateral_fraction",
+        ),
+        ("drive.cross_axis.phase_deg=inf", "drive.cross_axis.phase_deg"),
+        ("drive.cross_axis.normal=0.2", "normal"),
+    ] {
+        let e = refused(EMBEDDED_MINI, &[set]);
+        assert!(e.contains(field), "{set}: {e}");
+    }
+    let c = mini(&[
+        "drive.cross_axis.normal_fraction=-1.0",
+        "drive.cross_axis.lateral_fraction=0.2",
+    ])
+    .expect("fractions within [-1, 1]");
+    let x = c.drive.cross_axis.expect("a section");
+    assert_eq!((x.normal_fraction, x.lateral_fraction, x.phase_deg), (-1.0, 0.2, 0.0));
+}

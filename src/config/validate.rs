@@ -200,6 +200,25 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     if !c.drive.phase_deg.is_finite() {
         bail!("drive.phase_deg: must be finite");
     }
+    if let Some(x) = &c.drive.cross_axis {
+        for (v, name) in [
+            (x.normal_fraction, "normal_fraction"),
+            (x.lateral_fraction, "lateral_fraction"),
+        ] {
+            if !(v.is_finite() && v.abs() <= 1.0) {
+                bail!(
+                    "drive.cross_axis.{name} = {v}: must lie in [-1, 1] (a fraction of the \
+                     axial displacement)"
+                );
+            }
+        }
+        if !x.phase_deg.is_finite() {
+            bail!(
+                "drive.cross_axis.phase_deg = {}: must be finite",
+                x.phase_deg
+            );
+        }
+    }
     positive(c.silo.diameter_mm, "silo.diameter_mm")?;
     positive(
         c.measures.critical_distance_dp,

@@ -4,7 +4,12 @@
 //! repose test), sampled series (measured displacement samples turned into smooth
 //! position and velocity, fed by the live twin) and tabulated series (position and
 //! velocity given at each node, as the twin's reconstruction of a measured motion
-//! writes them).
+//! writes them), and cross-axis motion (an axial motion with delayed copies of it along
+//! the other two axes, [`CrossAxis`]).
+
+mod cross_axis;
+
+pub use cross_axis::CrossAxis;
 
 use crate::error::SimError;
 use crate::Vec3;
