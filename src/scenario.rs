@@ -4,7 +4,7 @@
 
 use crate::config::contact::{self, ContactSpec};
 use crate::config::SimConfig;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use sim::insertion::InsertionSpec;
 use sim::physics::contact::PartParams;
 use sim::physics::motion::{CrossAxis, Harmonic, HarmonicTerm, Tabulated, WallMotion};
@@ -19,6 +19,11 @@ pub const G: f64 = 9.81;
 /// How far below the tooth valleys a bead's centre must be to count as fallen off the
 /// open end (m): the peer's simulation box ends 2 mm below them.
 pub const FALL_DEPTH: f64 = 2e-3;
+
+/// Why `contact.side_walls` is refused with `trough.mesh_stl`.
+pub(crate) const MESH_HAS_NO_SIDES: &str = "a trough mesh (trough.mesh_stl) is one wall, \
+     with no side walls or cover to give other values; leave side_walls out, or use the \
+     built-in trough";
 
 /// A built case and what the runner needs to know about it.
 #[derive(Debug)]
@@ -139,6 +144,18 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
         glass,
         resin,
     );
+    // with `contact.side_walls`, the side walls and the cover in a material of their own
+    let sides = k.side.is_some().then(|| b.material(wall));
+    if let Some(sides) = sides {
+        k.set_side_pairs(
+            |x, y, v| {
+                b.pair(x, y, v);
+            },
+            glass,
+            resin,
+            sides,
+        );
+    }
     b.model(k.model);
     b.gravity(gravity_of(c));
 
@@ -148,8 +165,17 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
     let trough = trough_of(c);
     match &c.trough.mesh_stl {
         None => {
-            b.walls(trough.walls(resin, body).context("trough")?);
+            let mut walls = trough.walls(resin, body).context("trough")?;
+            if let Some(sides) = sides {
+                for w in walls.iter_mut() {
+                    if Trough::SIDES_AND_COVER.contains(&w.name.as_str()) {
+                        w.material = sides;
+                    }
+                }
+            }
+            b.walls(walls);
         }
+        Some(_) if sides.is_some() => bail!("contact.side_walls: {MESH_HAS_NO_SIDES}"),
         Some(path) => {
             let tris =
                 crate::geometry::stl::read_stl(std::path::Path::new(path), c.trough.mesh_scale_m)

@@ -16,7 +16,13 @@
 //! restitution_pw = 0.3
 //! rolling_friction_pp = 0.03
 //! rolling_friction_pw = 0.03
+//! side_walls = { friction = 0.4 }
 //! ```
+//!
+//! `side_walls` (optional) gives the beads' values on the trough's side walls and cover
+//! where they differ from the `_pw` ones (keys without the class suffix); the case then
+//! puts those walls in a third material, elastically the walls' own, whose pairs with the
+//! beads take the `_pw` values with these in their place (with the walls, `_pw`).
 
 use super::schema::{ContactSection, SimConfig};
 use anyhow::{bail, Result};
@@ -34,6 +40,9 @@ pub struct ContactSpec {
     pub pp: PairValues,
     /// Particle-wall values, errors naming them `contact.<name>_pw`.
     pub pw: PairValues,
+    /// The side walls' own values (`contact.side_walls`), if given, errors naming them
+    /// `contact.side_walls.<name>`.
+    pub side: Option<PairValues>,
 }
 
 impl ContactSpec {
@@ -68,9 +77,40 @@ impl ContactSpec {
             };
             values.values.insert(name.to_string(), number(v, &field)?);
         }
-        Ok(ContactSpec { model, pp, pw })
+        let side = match &c.side_walls {
+            None => None,
+            Some(t) => {
+                let mut side = PairValues::default().named(SIDE_FIELD);
+                for (key, v) in t {
+                    let field = SIDE_FIELD.replace("{}", key);
+                    side.values.insert(key.clone(), number(v, &field)?);
+                }
+                Some(side)
+            }
+        };
+        Ok(ContactSpec {
+            model,
+            pp,
+            pw,
+            side,
+        })
+    }
+
+    /// The beads' values with the side walls, if `side_walls` is given: the `_pw` values
+    /// with its values in their place. Errors name every value `contact.side_walls.<name>`:
+    /// a bad `_pw` one is refused first by its own name (on the pair with the walls'
+    /// material), so what the side-wall pair alone refuses comes of `side_walls`.
+    pub fn side_values(&self) -> Option<PairValues> {
+        let side = self.side.as_ref()?;
+        let mut v = self.pw.clone().named(SIDE_FIELD);
+        v.values
+            .extend(side.values.iter().map(|(k, x)| (k.clone(), *x)));
+        Some(v)
     }
 }
+
+/// How errors name a `side_walls` value.
+const SIDE_FIELD: &str = "contact.side_walls.{}";
 
 const UNKNOWN_KEY: &str = "unknown key (a part is chosen by normal, tangential, rolling or \
      cohesion; a value per material pair ends in _pp (particle-particle) or _pw \
@@ -149,6 +189,22 @@ impl ContactSpec {
         set(particles, walls, self.pw.clone());
         set(walls, walls, self.pw.clone());
     }
+
+    /// With `side_walls`: the pairs of the side walls' material (`side`): the side
+    /// values with the particles, `_pw` with the walls and with itself.
+    pub fn set_side_pairs(
+        &self,
+        mut set: impl FnMut(MaterialId, MaterialId, PairValues),
+        particles: MaterialId,
+        walls: MaterialId,
+        side: MaterialId,
+    ) {
+        if let Some(v) = self.side_values() {
+            set(particles, side, v);
+            set(walls, side, self.pw.clone());
+            set(side, side, self.pw.clone());
+        }
+    }
 }
 
 /// Checks the section against the engine's parts: the parts exist and work together,
@@ -164,6 +220,10 @@ pub fn check_section(c: &ContactSection, particle: Material, wall: Material) -> 
     let mut t = MaterialTable::default();
     let (p, w) = (t.add(particle), t.add(wall));
     spec.set_pairs(|a, b, v| t.set_pair(a, b, v), p, w);
+    if spec.side.is_some() {
+        let s = t.add(wall);
+        spec.set_side_pairs(|a, b, v| t.set_pair(a, b, v), p, w, s);
+    }
     ContactModel::build(&spec.model, &t)?;
     Ok(())
 }

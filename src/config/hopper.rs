@@ -203,6 +203,12 @@ pub(crate) fn validate(c: &SimConfig, h: &HopperSection) -> Result<()> {
             3.0 * d
         );
     }
+    if c.contact.side_walls.is_some() {
+        bail!(
+            "contact.side_walls: the hopper test has no side walls or cover (its floor and \
+             hopper take the _pw values); leave side_walls out"
+        );
+    }
     positive(h.lift_speed_mm_s, "hopper.lift_speed_mm_s")?;
     positive(h.lift_height_mm, "hopper.lift_height_mm")?;
     if !(3..=4096).contains(&h.segments) {

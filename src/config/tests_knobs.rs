@@ -80,3 +80,71 @@ fn bad_cross_axis_values_are_refused_by_name() {
     let x = c.drive.cross_axis.expect("a section");
     assert_eq!((x.normal_fraction, x.lateral_fraction, x.phase_deg), (-1.0, 0.2, 0.0));
 }
+
+#[test]
+fn side_wall_values_go_to_the_side_walls_and_cover_only() {
+    let c = mini(&["contact.side_walls.friction=0.4"]).expect("valid");
+    let sc = crate::scenario::build(&c).expect("builds");
+    let w = sc.sim.world();
+    let (glass, resin, sides) = (0, 1, 2);
+    assert_eq!(w.materials.len(), 3);
+    for wall in &w.walls {
+        let side = sim::physics::wall::Trough::SIDES_AND_COVER.contains(&wall.name.as_str());
+        let expect = if side { sides } else { resin };
+        assert_eq!(wall.material, expect, "{}", wall.name);
+    }
+    let value = |a, b, k: &str| w.materials.pair(a, b).expect("set").values[k];
+    assert_eq!(value(glass, sides, "friction"), 0.4);
+    assert_eq!(value(glass, sides, "restitution"), 0.3, "the rest are the _pw ones");
+    assert_eq!(value(glass, resin, "friction"), 0.8);
+    for (a, b) in [(resin, sides), (sides, sides)] {
+        assert_eq!(value(a, b, "friction"), 0.8, "wall-wall pairs take _pw");
+    }
+    // the value reached the parts' coefficients: the side pair's differ from the floor's,
+    // and with the floor's friction they are the same
+    let k = sc.sim.model().coefficients();
+    let m = &w.materials;
+    let row = |a, b| k[m.pair_index(a, b) as usize];
+    assert_ne!(row(glass, sides), row(glass, resin));
+    let same = mini(&["contact.side_walls.friction=0.8"]).expect("valid");
+    let sc = crate::scenario::build(&same).expect("builds");
+    let (k, m) = (sc.sim.model().coefficients(), &sc.sim.world().materials);
+    assert_eq!(
+        k[m.pair_index(glass, sides) as usize],
+        k[m.pair_index(glass, resin) as usize]
+    );
+    // without the table: two materials, as before
+    let plain = crate::scenario::build(&mini(&[]).expect("valid")).expect("builds");
+    assert_eq!(plain.sim.world().materials.len(), 2);
+    // the effective config reads back as written
+    let written = toml::to_string(&c).expect("serialises");
+    assert_eq!(from_str(&written, "written", &[]).expect("reads back"), c);
+}
+
+#[test]
+fn bad_side_wall_values_are_refused_by_name() {
+    for (set, field) in [
+        ("contact.side_walls.frction=0.4", "contact.side_walls.frction"),
+        ("contact.side_walls.friction_pw=0.4", "contact.side_walls.friction_pw"),
+        ("contact.side_walls.friction=\"high\"", "contact.side_walls.friction"),
+        ("contact.side_walls.friction=-0.1", "contact.side_walls.friction"),
+        ("contact.side_walls.restitution=1.5", "contact.side_walls.restitution"),
+    ] {
+        let e = refused(EMBEDDED_MINI, &[set]);
+        assert!(e.contains(field), "{set}: {e}");
+    }
+    // a bad _pw value keeps its own name with side walls set
+    let e = refused(
+        EMBEDDED_MINI,
+        &["contact.side_walls.friction=0.4", "contact.restitution_pw=1.5"],
+    );
+    assert!(e.contains("contact.restitution_pw"), "{e}");
+    // a mesh trough and the hopper test have no side walls to give them to
+    let e = refused(
+        EMBEDDED_MINI,
+        &["contact.side_walls.friction=0.4", "trough.mesh_stl=\"t.stl\""],
+    );
+    assert!(e.contains("contact.side_walls") && e.contains("mesh"), "{e}");
+    let e = refused(AOR, &["contact.side_walls.friction=0.4"]);
+    assert!(e.contains("contact.side_walls") && e.contains("hopper"), "{e}");
+}

@@ -75,3 +75,15 @@ fn cross_axis_motion_moves_the_trough_across_and_changes_the_run() {
     assert_ne!(ts, plain.0, "the timeseries did not change");
     assert_ne!(pos, plain.1, "the beads ended where they did without it");
 }
+
+#[test]
+fn side_wall_friction_changes_the_run_and_the_floor_s_values_change_nothing() {
+    let plain = run(&short(&[]));
+    // a third material with the _pw values: the same contacts to the bit
+    let same = short(&["contact.side_walls.friction=0.8"]);
+    assert_eq!(run(&same), plain, "side walls with the floor's values changed the run");
+    let slick = short(&["contact.side_walls.friction=0.05"]);
+    let (ts, pos) = run(&slick);
+    assert_ne!(ts, plain.0, "the timeseries did not change");
+    assert_ne!(pos, plain.1, "the beads ended where they did without it");
+}

@@ -21,6 +21,10 @@ pub struct Trough {
 }
 
 impl Trough {
+    /// The walls that hold the beads in from the sides and from above (not the floor,
+    /// not the closed end), by name: those a case may give other contact values.
+    pub const SIDES_AND_COVER: [&'static str; 3] = ["side_low_y", "side_high_y", "cover"];
+
     /// Distance between two asperities d_a = h (1/tan a + 1/tan b).
     pub fn tooth_period(&self) -> f64 {
         self.asperity_height * (1.0 / self.tan_alpha + 1.0 / self.tan_beta)
@@ -92,6 +96,10 @@ mod tests {
         };
         // d_a = 1 mm, d_p = 0.5 mm: phi_a = 2 (eq. 15)
         assert!((t.phi_a(0.5e-3) - 2.0).abs() < 1e-12);
-        assert_eq!(t.walls(1, 0).expect("valid").len(), 5);
+        let walls = t.walls(1, 0).expect("valid");
+        assert_eq!(walls.len(), 5);
+        for name in Trough::SIDES_AND_COVER {
+            assert!(walls.iter().any(|w| w.name == name), "{name}");
+        }
     }
 }
