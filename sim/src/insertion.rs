@@ -265,10 +265,22 @@ mod tests {
         // inserter before `radius_spread` was added: spread 0 draws no radius, so the
         // stream of positions is the same to the bit
         let golden: [(usize, [u64; 3]); 4] = [
-            (0, [0x3fa49cf1992e0ac2, 0x3f640d0e3bf0e89e, 0x3f71e24c348ab329]),
-            (1, [0x3facf1dc8bb45c90, 0x3f742821f7611053, 0x3f69df636cd81f4d]),
-            (14, [0x3fae7e4040d0bf34, 0x3f6380650ca4ff06, 0x3f6c20c5d58fa6f1]),
-            (29, [0x3facb466b2b30777, 0x3f757f93037ff516, 0x3f5b4f649d48ea1e]),
+            (
+                0,
+                [0x3fa49cf1992e0ac2, 0x3f640d0e3bf0e89e, 0x3f71e24c348ab329],
+            ),
+            (
+                1,
+                [0x3facf1dc8bb45c90, 0x3f742821f7611053, 0x3f69df636cd81f4d],
+            ),
+            (
+                14,
+                [0x3fae7e4040d0bf34, 0x3f6380650ca4ff06, 0x3f6c20c5d58fa6f1],
+            ),
+            (
+                29,
+                [0x3facb466b2b30777, 0x3f757f93037ff516, 0x3f5b4f649d48ea1e],
+            ),
         ];
         let p = two_batches(spec());
         assert_eq!(p.len(), 30);
@@ -308,7 +320,10 @@ mod tests {
         let sd = (p.radius.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
         let sd_uniform = r * e / 3f64.sqrt();
         assert!((mean - r).abs() < 0.01 * r, "mean {mean}");
-        assert!((sd - sd_uniform).abs() < 0.1 * sd_uniform, "sd {sd} vs {sd_uniform}");
+        assert!(
+            (sd - sd_uniform).abs() < 0.1 * sd_uniform,
+            "sd {sd} vs {sd_uniform}"
+        );
         // the mass follows each particle's own size
         let m = |i: usize| 2468.0 * 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
         assert!((p.mass[7] - m(7)).abs() < 1e-12 * m(7));

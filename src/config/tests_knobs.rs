@@ -14,7 +14,10 @@ fn mini(set: &[&str]) -> Result<SimConfig> {
 
 fn refused(text: &str, set: &[&str]) -> String {
     let o: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    format!("{:#}", from_str(text, "test", &o).expect_err("must be refused"))
+    format!(
+        "{:#}",
+        from_str(text, "test", &o).expect_err("must be refused")
+    )
 }
 
 #[test]
@@ -25,9 +28,14 @@ fn the_diameter_spread_reaches_the_inserter_and_sizes_the_beads() {
     sc.sim.run_until(0.04).expect("pours");
     let r = &sc.sim.world().particles.radius;
     assert!(r.len() >= 20, "{} beads poured", r.len());
-    let (lo, hi) = r.iter().fold((f64::MAX, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = r
+        .iter()
+        .fold((f64::MAX, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
     assert!(lo >= 0.8 * 0.25e-3 && hi <= 1.2 * 0.25e-3, "{lo} .. {hi}");
-    assert!(hi - lo > 0.1 * 0.25e-3, "the sizes hardly differ: {lo} .. {hi}");
+    assert!(
+        hi - lo > 0.1 * 0.25e-3,
+        "the sizes hardly differ: {lo} .. {hi}"
+    );
     // the hopper test draws its sizes alike (its region narrowed for the larger beads)
     let o = [
         "fill.diameter_spread=0.1",
@@ -66,7 +74,10 @@ fn bad_cross_axis_values_are_refused_by_name() {
             "drive.cross_axis.lateral_fraction=nan",
             "drive.cross_axis.lateral_fraction",
         ),
-        ("drive.cross_axis.phase_deg=inf", "drive.cross_axis.phase_deg"),
+        (
+            "drive.cross_axis.phase_deg=inf",
+            "drive.cross_axis.phase_deg",
+        ),
         ("drive.cross_axis.normal=0.2", "normal"),
     ] {
         let e = refused(EMBEDDED_MINI, &[set]);
@@ -78,7 +89,10 @@ fn bad_cross_axis_values_are_refused_by_name() {
     ])
     .expect("fractions within [-1, 1]");
     let x = c.drive.cross_axis.expect("a section");
-    assert_eq!((x.normal_fraction, x.lateral_fraction, x.phase_deg), (-1.0, 0.2, 0.0));
+    assert_eq!(
+        (x.normal_fraction, x.lateral_fraction, x.phase_deg),
+        (-1.0, 0.2, 0.0)
+    );
 }
 
 #[test]
@@ -95,7 +109,11 @@ fn side_wall_values_go_to_the_side_walls_and_cover_only() {
     }
     let value = |a, b, k: &str| w.materials.pair(a, b).expect("set").values[k];
     assert_eq!(value(glass, sides, "friction"), 0.4);
-    assert_eq!(value(glass, sides, "restitution"), 0.3, "the rest are the _pw ones");
+    assert_eq!(
+        value(glass, sides, "restitution"),
+        0.3,
+        "the rest are the _pw ones"
+    );
     assert_eq!(value(glass, resin, "friction"), 0.8);
     for (a, b) in [(resin, sides), (sides, sides)] {
         assert_eq!(value(a, b, "friction"), 0.8, "wall-wall pairs take _pw");
@@ -124,11 +142,26 @@ fn side_wall_values_go_to_the_side_walls_and_cover_only() {
 #[test]
 fn bad_side_wall_values_are_refused_by_name() {
     for (set, field) in [
-        ("contact.side_walls.frction=0.4", "contact.side_walls.frction"),
-        ("contact.side_walls.friction_pw=0.4", "contact.side_walls.friction_pw"),
-        ("contact.side_walls.friction=\"high\"", "contact.side_walls.friction"),
-        ("contact.side_walls.friction=-0.1", "contact.side_walls.friction"),
-        ("contact.side_walls.restitution=1.5", "contact.side_walls.restitution"),
+        (
+            "contact.side_walls.frction=0.4",
+            "contact.side_walls.frction",
+        ),
+        (
+            "contact.side_walls.friction_pw=0.4",
+            "contact.side_walls.friction_pw",
+        ),
+        (
+            "contact.side_walls.friction=\"high\"",
+            "contact.side_walls.friction",
+        ),
+        (
+            "contact.side_walls.friction=-0.1",
+            "contact.side_walls.friction",
+        ),
+        (
+            "contact.side_walls.restitution=1.5",
+            "contact.side_walls.restitution",
+        ),
     ] {
         let e = refused(EMBEDDED_MINI, &[set]);
         assert!(e.contains(field), "{set}: {e}");
@@ -136,15 +169,27 @@ fn bad_side_wall_values_are_refused_by_name() {
     // a bad _pw value keeps its own name with side walls set
     let e = refused(
         EMBEDDED_MINI,
-        &["contact.side_walls.friction=0.4", "contact.restitution_pw=1.5"],
+        &[
+            "contact.side_walls.friction=0.4",
+            "contact.restitution_pw=1.5",
+        ],
     );
     assert!(e.contains("contact.restitution_pw"), "{e}");
     // a mesh trough and the hopper test have no side walls to give them to
     let e = refused(
         EMBEDDED_MINI,
-        &["contact.side_walls.friction=0.4", "trough.mesh_stl=\"t.stl\""],
+        &[
+            "contact.side_walls.friction=0.4",
+            "trough.mesh_stl=\"t.stl\"",
+        ],
     );
-    assert!(e.contains("contact.side_walls") && e.contains("mesh"), "{e}");
+    assert!(
+        e.contains("contact.side_walls") && e.contains("mesh"),
+        "{e}"
+    );
     let e = refused(AOR, &["contact.side_walls.friction=0.4"]);
-    assert!(e.contains("contact.side_walls") && e.contains("hopper"), "{e}");
+    assert!(
+        e.contains("contact.side_walls") && e.contains("hopper"),
+        "{e}"
+    );
 }

@@ -147,10 +147,7 @@ pub fn validate(c: &SimConfig) -> Result<()> {
 
     positive(tr.mesh_scale_m, "trough.mesh_scale_m")?;
     if tr.mesh_stl.is_some() && c.contact.side_walls.is_some() {
-        bail!(
-            "contact.side_walls: {}",
-            crate::scenario::MESH_HAS_NO_SIDES
-        );
+        bail!("contact.side_walls: {}", crate::scenario::MESH_HAS_NO_SIDES);
     }
 
     let f = &c.fill;

@@ -57,7 +57,11 @@ fn cross_axis_motion_moves_the_trough_across_and_changes_the_run() {
         "drive.cross_axis.normal_fraction=0.0",
         "drive.cross_axis.phase_deg=30.0",
     ]);
-    assert_eq!(run(&zero), plain, "a zero cross-axis motion changed the run");
+    assert_eq!(
+        run(&zero),
+        plain,
+        "a zero cross-axis motion changed the run"
+    );
     let tilted = short(&[
         "drive.cross_axis.normal_fraction=0.3",
         "drive.cross_axis.phase_deg=90.0",
@@ -81,7 +85,11 @@ fn side_wall_friction_changes_the_run_and_the_floor_s_values_change_nothing() {
     let plain = run(&short(&[]));
     // a third material with the _pw values: the same contacts to the bit
     let same = short(&["contact.side_walls.friction=0.8"]);
-    assert_eq!(run(&same), plain, "side walls with the floor's values changed the run");
+    assert_eq!(
+        run(&same),
+        plain,
+        "side walls with the floor's values changed the run"
+    );
     let slick = short(&["contact.side_walls.friction=0.05"]);
     let (ts, pos) = run(&slick);
     assert_ne!(ts, plain.0, "the timeseries did not change");

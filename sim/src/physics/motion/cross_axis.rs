@@ -104,8 +104,14 @@ mod tests {
             let v = m.velocity(t);
             let expect_d = Vec3::new(a * th.sin(), l * a * tl.sin(), n * a * tl.sin());
             let expect_v = Vec3::new(a * w * th.cos(), l * a * w * tl.cos(), n * a * w * tl.cos());
-            assert!((d - expect_d).amax() < 1e-12, "{tau}: {d:?} vs {expect_d:?}");
-            assert!((v - expect_v).amax() < 1e-12, "{tau}: {v:?} vs {expect_v:?}");
+            assert!(
+                (d - expect_d).amax() < 1e-12,
+                "{tau}: {d:?} vs {expect_d:?}"
+            );
+            assert!(
+                (v - expect_v).amax() < 1e-12,
+                "{tau}: {v:?} vs {expect_v:?}"
+            );
         }
         // within the first `delay` of the drive the copies still rest where the drive
         // rested (at A sin(phi), at rest)
