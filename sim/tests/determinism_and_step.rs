@@ -6,7 +6,6 @@ use common::*;
 use sim::insertion::InsertionSpec;
 use sim::physics::motion::Harmonic;
 use sim::physics::timestep::TimeStep;
-use sim::physics::wall::Trough;
 use sim::speed::WallLists;
 use sim::world::Sink;
 use sim::{SimError, Simulation, SimulationBuilder, Vec3};
@@ -22,25 +21,14 @@ fn trough_case_with(threads: usize, seed: u64, short_cuts: bool) -> Simulation {
 
 fn trough_case_lists(threads: usize, seed: u64, short_cuts: bool, lists: WallLists) -> Simulation {
     let mut b = SimulationBuilder::new();
-    let g = b.material(glass());
-    let w = b.material(resin());
-    b.pair(g, g, coeffs(0.9, 0.8, 0.03))
-        .pair(g, w, coeffs(0.3, 0.8, 0.03))
-        .pair(w, w, coeffs(0.3, 0.8, 0.03));
+    let (g, w) = glass_and_resin(&mut b);
     let th = 10f64.to_radians();
     b.gravity(Vec3::new(-9.81 * th.sin(), 0.0, -9.81 * th.cos()));
     let body = b.body(
         "trough",
         Box::new(Harmonic::sine(0.045, Vec3::x(), 0.3e-3, 50.0).expect("valid")),
     );
-    let trough = Trough {
-        length: 0.01,
-        width: 0.004,
-        asperity_height: 0.3e-3,
-        tan_alpha: 6.0 / 17.0,
-        tan_beta: 2.0,
-        cover_height: 4e-3,
-    };
+    let trough = small_trough();
     b.walls(trough.walls(w, body).expect("valid"));
     b.sink(Sink {
         name: "discharge".into(),

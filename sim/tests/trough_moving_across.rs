@@ -6,7 +6,6 @@ mod common;
 use common::*;
 use sim::physics::motion::Linear;
 use sim::physics::timestep::TimeStep;
-use sim::physics::wall::Trough;
 use sim::speed::WallLists;
 use sim::{SimulationBuilder, Vec3};
 
@@ -19,22 +18,11 @@ const TRAVEL: f64 = 0.25e-3;
 /// when it rests, to 0.15 s, when it rests again).
 fn carried(start: Vec3, gravity: Vec3, dir: Vec3, lists: WallLists) -> Vec3 {
     let mut b = SimulationBuilder::new();
-    let g = b.material(glass());
-    let w = b.material(resin());
-    b.pair(g, g, coeffs(0.9, 0.8, 0.03))
-        .pair(g, w, coeffs(0.3, 0.8, 0.03))
-        .pair(w, w, coeffs(0.3, 0.8, 0.03));
+    let (g, w) = glass_and_resin(&mut b);
     b.gravity(gravity);
     let lift = Linear::new(0.05, 0.1, dir * (TRAVEL / 0.05)).expect("valid");
     let body = b.body("trough", Box::new(lift));
-    let trough = Trough {
-        length: 0.01,
-        width: 0.004,
-        asperity_height: 0.3e-3,
-        tan_alpha: 6.0 / 17.0,
-        tan_beta: 2.0,
-        cover_height: 4e-3,
-    };
+    let trough = small_trough();
     b.walls(trough.walls(w, body).expect("valid"));
     b.particle(sim::particles::NewParticle {
         pos: start,

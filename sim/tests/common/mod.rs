@@ -7,7 +7,7 @@ use sim::physics::material::{
     equivalent_youngs_modulus, Material, MaterialId, PairCoefficients, PairValues,
 };
 use sim::physics::timestep::TimeStep;
-use sim::physics::wall::{Plane, Shape, Wall};
+use sim::physics::wall::{Plane, Shape, Trough, Wall};
 use sim::{Simulation, SimulationBuilder, Vec3};
 
 pub const R: f64 = 1e-3;
@@ -18,6 +18,29 @@ pub fn glass() -> Material {
 
 pub fn resin() -> Material {
     Material::from_shear_modulus(1070.0, 8.63e8, 0.39)
+}
+
+/// A small finned trough (10 mm by 4 mm, the paper's teeth, the cover at 4 mm).
+pub fn small_trough() -> Trough {
+    Trough {
+        length: 0.01,
+        width: 0.004,
+        asperity_height: 0.3e-3,
+        tan_alpha: 6.0 / 17.0,
+        tan_beta: 2.0,
+        cover_height: 4e-3,
+    }
+}
+
+/// Glass (material 0) and resin (material 1) with the paper's pair values: restitution
+/// 0.9 between beads and 0.3 on the walls, friction 0.8, rolling friction 0.03.
+pub fn glass_and_resin(b: &mut SimulationBuilder) -> (MaterialId, MaterialId) {
+    let g = b.material(glass());
+    let w = b.material(resin());
+    b.pair(g, g, coeffs(0.9, 0.8, 0.03))
+        .pair(g, w, coeffs(0.3, 0.8, 0.03))
+        .pair(w, w, coeffs(0.3, 0.8, 0.03));
+    (g, w)
 }
 
 pub fn coeffs(e: f64, mu_s: f64, mu_r: f64) -> PairCoefficients {
