@@ -4,10 +4,10 @@
 
 use crate::config::contact::{self, ContactSpec};
 use crate::config::SimConfig;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use sim::insertion::InsertionSpec;
 use sim::physics::contact::PartParams;
-use sim::physics::motion::{Harmonic, HarmonicTerm, Tabulated, WallMotion};
+use sim::physics::motion::{CrossAxis, Harmonic, HarmonicTerm, Tabulated, WallMotion};
 use sim::physics::timestep::TimeStep;
 use sim::physics::wall::Trough;
 use sim::world::Sink;
@@ -19,6 +19,11 @@ pub const G: f64 = 9.81;
 /// How far below the tooth valleys a bead's centre must be to count as fallen off the
 /// open end (m): the peer's simulation box ends 2 mm below them.
 pub const FALL_DEPTH: f64 = 2e-3;
+
+/// Why `contact.side_walls` is refused with `trough.mesh_stl`.
+pub(crate) const MESH_HAS_NO_SIDES: &str = "a trough mesh (trough.mesh_stl) is one wall, \
+     with no side walls or cover to give other values; leave side_walls out, or use the \
+     built-in trough";
 
 /// A built case and what the runner needs to know about it.
 #[derive(Debug)]
@@ -79,6 +84,7 @@ pub fn build(c: &SimConfig) -> Result<Scenario> {
         start: 0.0,
         interval: f.batch_interval_s,
         radius: 0.5 * d,
+        radius_spread: f.diameter_spread,
         material: glass,
         velocity: Vec3::new(v[0], v[1], v[2]) * MM,
         seed: c.run.seed,
@@ -138,6 +144,18 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
         glass,
         resin,
     );
+    // with `contact.side_walls`, the side walls and the cover in a material of their own
+    let sides = k.side.is_some().then(|| b.material(wall));
+    if let Some(sides) = sides {
+        k.set_side_pairs(
+            |x, y, v| {
+                b.pair(x, y, v);
+            },
+            glass,
+            resin,
+            sides,
+        );
+    }
     b.model(k.model);
     b.gravity(gravity_of(c));
 
@@ -147,8 +165,17 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
     let trough = trough_of(c);
     match &c.trough.mesh_stl {
         None => {
-            b.walls(trough.walls(resin, body).context("trough")?);
+            let mut walls = trough.walls(resin, body).context("trough")?;
+            if let Some(sides) = sides {
+                for w in walls.iter_mut() {
+                    if Trough::SIDES_AND_COVER.contains(&w.name.as_str()) {
+                        w.material = sides;
+                    }
+                }
+            }
+            b.walls(walls);
         }
+        Some(_) if sides.is_some() => bail!("contact.side_walls: {MESH_HAS_NO_SIDES}"),
         Some(path) => {
             let tris =
                 crate::geometry::stl::read_stl(std::path::Path::new(path), c.trough.mesh_scale_m)
@@ -192,8 +219,24 @@ pub fn builder(c: &SimConfig) -> Result<(SimulationBuilder, sim::physics::materi
 }
 
 /// The trough's motion from the drive's start: the commanded sine, or the motion file
-/// (the twin's reconstruction of a measured motion) when the config names one.
+/// (the twin's reconstruction of a measured motion) when the config names one; with
+/// `drive.cross_axis` (a fraction not 0), that motion with its delayed copies along the
+/// floor's normal and across the trough ([`CrossAxis`]).
 fn drive_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
+    let axial = axial_motion(c, start)?;
+    match &c.drive.cross_axis {
+        Some(x) if x.normal_fraction != 0.0 || x.lateral_fraction != 0.0 => {
+            let delay = x.phase_deg / 360.0 / c.drive.frequency_hz;
+            let m = CrossAxis::new(axial, x.normal_fraction, x.lateral_fraction, delay)
+                .context("drive.cross_axis")?;
+            Ok(Box::new(m))
+        }
+        _ => Ok(axial),
+    }
+}
+
+/// The drive's motion along the trough's axis.
+fn axial_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
     if let Some(path) = &c.drive.motion_csv {
         let nodes = crate::twin::motion_file::read(std::path::Path::new(path))
             .with_context(|| format!("drive.motion_csv = {path}"))?;
@@ -213,3 +256,6 @@ fn drive_motion(c: &SimConfig, start: f64) -> Result<Box<dyn WallMotion>> {
     .context("drive")?;
     Ok(Box::new(drive))
 }
+
+#[cfg(test)]
+mod tests;

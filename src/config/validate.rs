@@ -74,6 +74,14 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     positive(w.shear_modulus_pa, "wall_material.shear_modulus_pa")?;
     poisson(w.poisson_ratio, "wall_material.poisson_ratio")?;
 
+    let spread = c.fill.diameter_spread;
+    if !(0.0..0.5).contains(&spread) {
+        bail!(
+            "fill.diameter_spread = {spread}: must lie in [0, 0.5) (a fraction of \
+             particles.diameter_mm either way)"
+        );
+    }
+
     // the parts, their parameters and the pair values, by the engine's registry
     super::contact::check(c)?;
     super::hopper::validate_environment(c)?;
@@ -138,6 +146,9 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     }
 
     positive(tr.mesh_scale_m, "trough.mesh_scale_m")?;
+    if tr.mesh_stl.is_some() && c.contact.side_walls.is_some() {
+        bail!("contact.side_walls: {}", crate::scenario::MESH_HAS_NO_SIDES);
+    }
 
     let f = &c.fill;
     if f.count == 0 {
@@ -161,13 +172,15 @@ pub fn validate(c: &SimConfig) -> Result<()> {
         "the space between the tooth tips and the cover",
     )?;
     let ry = f.region_y_mm.unwrap_or([0.0, tr.width_mm]);
+    // the largest bead a spread fill may draw must fit
+    let d_max = d * (1.0 + spread);
     for (r, name) in [
         (f.region_x_mm, "fill.region_x_mm"),
         (ry, "fill.region_y_mm"),
         (f.region_z_mm, "fill.region_z_mm"),
     ] {
-        if r[1] - r[0] < d {
-            bail!("{name} = {r:?}: narrower than one bead ({d} mm)");
+        if r[1] - r[0] < d_max {
+            bail!("{name} = {r:?}: narrower than one bead ({d_max} mm)");
         }
     }
     positive(f.rate_per_s, "fill.rate_per_s")?;
@@ -189,6 +202,25 @@ pub fn validate(c: &SimConfig) -> Result<()> {
     positive(c.drive.frequency_hz, "drive.frequency_hz")?;
     if !c.drive.phase_deg.is_finite() {
         bail!("drive.phase_deg: must be finite");
+    }
+    if let Some(x) = &c.drive.cross_axis {
+        for (v, name) in [
+            (x.normal_fraction, "normal_fraction"),
+            (x.lateral_fraction, "lateral_fraction"),
+        ] {
+            if !(v.is_finite() && v.abs() <= 1.0) {
+                bail!(
+                    "drive.cross_axis.{name} = {v}: must lie in [-1, 1] (a fraction of the \
+                     axial displacement)"
+                );
+            }
+        }
+        if !x.phase_deg.is_finite() {
+            bail!(
+                "drive.cross_axis.phase_deg = {}: must be finite",
+                x.phase_deg
+            );
+        }
     }
     positive(c.silo.diameter_mm, "silo.diameter_mm")?;
     positive(
