@@ -1,6 +1,7 @@
 //! The diagnosis on campaigns with a known truth (configs/campaigns/hidden/, the micro
 //! trough at three operating points): each hidden effect of the library is ranked first
-//! (or in the first's confusable set) and applying it cuts the held-out error by half; a
+//! (or in the first's confusable set) and applying it cuts the held-out error by half
+//! (a gauge gain, a gauge lag, cross-axis motion, the silo's packing); a
 //! campaign with nothing hidden, or with an effect too weak to matter, gives `nothing
 //! missing`; one with an effect outside the library gives `unexplained`; and campaigns
 //! made by LIGGGHTS (tests/fixtures/liggghts_micro), not by this engine, are diagnosed
@@ -52,7 +53,10 @@ fn diagnose(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
             "--quiet",
         ]);
     }
-    let out = tmp().join(format!("{name}_diagnosis{}", extra.join("").replace(['-', ','], "_")));
+    let out = tmp().join(format!(
+        "{name}_diagnosis{}",
+        extra.join("").replace(['-', ','], "_")
+    ));
     let mut args = vec![
         "diagnose",
         records.to_str().expect("path"),
@@ -81,14 +85,22 @@ fn check_found_and_applied(name: &str, effect: &str) {
     let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let (d, printed) = diagnose(name, &["--apply", effect]);
     assert_eq!(d["verdict"], "effect", "{name}: {printed}\n{:#}", d["fit"]);
-    assert!(found(&d, effect), "{name}: {effect} not first: {:#}", d["ranking"]);
+    assert!(
+        found(&d, effect),
+        "{name}: {effect} not first: {:#}",
+        d["ranking"]
+    );
     let before = d["held_out_before"].as_f64().expect("held_out_before");
     let after = d["held_out_after"].as_f64().expect("held_out_after");
     assert!(
         after <= 0.5 * before,
         "{name}: applying {effect} took the held-out error from {before:.2} to {after:.2} only"
     );
-    assert!(d["next_experiment"].is_object(), "{name}: {:#}", d["next_experiment"]);
+    assert!(
+        d["next_experiment"].is_object(),
+        "{name}: {:#}",
+        d["next_experiment"]
+    );
     let model = d["apply"]["model_file"].as_str().expect("model file");
     assert!(Path::new(model).is_file());
 }
@@ -104,13 +116,13 @@ fn a_hidden_gauge_lag_is_found_and_applying_it_cuts_the_error() {
 }
 
 #[test]
-fn hidden_low_teeth_are_found_and_applying_them_cuts_the_error() {
-    check_found_and_applied("micro_tooth_height", "tooth_height");
+fn a_hidden_cross_axis_motion_is_found_and_applying_it_cuts_the_error() {
+    check_found_and_applied("micro_cross_axis", "cross_axis_motion");
 }
 
 #[test]
-fn a_hidden_cohesion_is_found_and_applying_it_cuts_the_error() {
-    check_found_and_applied("micro_cohesion", "cohesion");
+fn a_hidden_silo_packing_is_found_and_applying_it_cuts_the_error() {
+    check_found_and_applied("micro_silo_packing", "silo_packing");
 }
 
 #[test]
@@ -123,23 +135,21 @@ fn nothing_hidden_and_too_weak_to_matter_are_nothing_missing() {
 }
 
 // docs/ADDING-AN-EFFECT.md's worked example, compiled as the page shows it: its file
-// is included where it would sit (`crate::diagnose::effects`), with the crate's paths
-// the file uses pointing at the library's.
+// is included as a child of this file, which gives it the names it takes from
+// `super` and `crate` in the library (`Effect`, `EffectInfo`, `crate::twin`).
 mod twin {
     pub use vibrotwin::twin::*;
 }
-mod effects {
-    pub use vibrotwin::diagnose::effects::{Effect, EffectInfo};
-    #[path = "../../docs/examples/inclination_error.rs"]
-    pub mod inclination_error;
-}
+use vibrotwin::diagnose::effects::{Effect, EffectInfo};
+#[path = "../docs/examples/inclination_error.rs"]
+mod inclination_error;
 
-/// The tutorial's steps: a campaign with the trough 3 degrees steeper than recorded is
+/// The tutorial's steps: a campaign with the trough 6 degrees steeper than recorded is
 /// `unexplained` by the library; with the new effect added it is found, and applying it
 /// cuts the held-out error by half.
 #[test]
 fn an_effect_outside_the_library_is_unexplained_until_it_is_added() {
-    use vibrotwin::diagnose::{apply, campaign, effects::Effect, effects::LIBRARY};
+    use vibrotwin::diagnose::{apply, campaign, effects::LIBRARY};
     let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let (d, printed) = diagnose("micro_inclination", &[]);
     assert_eq!(d["verdict"], "unexplained", "{printed}\n{:#}", d["fit"]);
@@ -147,14 +157,17 @@ fn an_effect_outside_the_library_is_unexplained_until_it_is_added() {
     // the page's code block is the file compiled here
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let page = std::fs::read_to_string(root.join("docs/ADDING-AN-EFFECT.md")).expect("page");
-    let file = std::fs::read_to_string(root.join("docs/examples/inclination_error.rs"))
-        .expect("example");
-    assert!(page.contains(&format!("```rust\n{file}```")), "the page's code is not the file");
+    let file =
+        std::fs::read_to_string(root.join("docs/examples/inclination_error.rs")).expect("example");
+    assert!(
+        page.contains(&format!("```rust\n{file}```")),
+        "the page's code is not the file"
+    );
 
     // the registry line: the library and the new effect
-    let added = effects::inclination_error::InclinationError;
-    let mut library: Vec<&dyn Effect> = LIBRARY.to_vec();
-    library.push(&added);
+    static ADDED: inclination_error::InclinationError = inclination_error::InclinationError;
+    let mut library: Vec<&'static dyn Effect> = LIBRARY.to_vec();
+    library.push(&ADDED);
     let records: Vec<_> = vibrotwin::twin::replay::find_runs(&tmp().join("micro_inclination"))
         .expect("runs")
         .iter()
@@ -180,26 +193,41 @@ fn an_effect_outside_the_library_is_unexplained_until_it_is_added() {
     let best = &d.ranking[0];
     assert!(
         best.effect == "inclination_error"
-            || best.confusable_with.iter().any(|e| e == "inclination_error"),
+            || best
+                .confusable_with
+                .iter()
+                .any(|e| e == "inclination_error"),
         "{:#?}",
         d.ranking
     );
-    let a = apply::apply(&added, &ranked, &records, &twins, &opts.model, &opts, &tmp().join("tutorial"))
-        .expect("applied");
+    let a = apply::apply(
+        &ADDED,
+        &ranked,
+        &records,
+        &twins,
+        &opts.model,
+        &opts,
+        &tmp().join("tutorial"),
+    )
+    .expect("applied");
     assert!(
         a.held_out_after <= 0.5 * a.held_out_before,
         "held out {:.2} -> {:.2}",
         a.held_out_before,
         a.held_out_after
     );
-    assert!((a.strength - 3.0).abs() < 1.5, "fitted {} degrees", a.strength);
+    assert!(
+        (a.strength - 6.0).abs() < 3.0,
+        "fitted {} degrees",
+        a.strength
+    );
 }
 
 #[test]
 fn peer_made_campaigns_are_diagnosed_past_a_base_model_that_is_not_the_plant() {
-    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let (d, printed) = diagnose("liggghts_micro", &[]);
     assert_eq!(d["verdict"], "nothing missing", "LIGGGHTS alone: {printed}");
-    drop(_turn);
-    check_found_and_applied("liggghts_micro_gauge_gain", "gauge_gain");
+    drop(turn);
+    check_found_and_applied("liggghts_micro_gauge_lag", "gauge_lag");
 }

@@ -24,8 +24,8 @@ VT=$ROOT/target/release/vibrotwin
 export VIBROTWIN_SWEEP_CACHE=$OUT/cache
 # the library effect each campaign hides (none: nothing to apply)
 declare -A HIDDEN=([micro_gauge_gain]=gauge_gain [micro_gauge_lag]=gauge_lag
-    [micro_tooth_height]=tooth_height [micro_cohesion]=cohesion
-    [micro_cross_axis]=cross_axis_motion [liggghts_micro_gauge_gain]=gauge_gain
+    [micro_cohesion]=cohesion
+    [micro_cross_axis]=cross_axis_motion [micro_gauge_offset]=gauge_offset [micro_silo_packing]=silo_packing [micro_tooth_height]=tooth_height [liggghts_micro_gauge_gain]=gauge_gain
     [liggghts_micro_gauge_lag]=gauge_lag)
 now() { date +%s.%N; }
 for n in "${NAMES[@]}"; do

@@ -95,14 +95,17 @@ impl DiagnoseCmd {
             }
         };
         let started = std::time::Instant::now();
-        let (records, mut opts) = self.twin(self.campaign.clone(), self.out.join("twin")).prepare()?;
+        let (records, mut opts) = self
+            .twin(self.campaign.clone(), self.out.join("twin"))
+            .prepare()?;
         let sig_seeds = campaign::seeds(&opts.model, self.signature_seeds.min(opts.seeds.max(1)));
 
         // a reference campaign fixes the base parameters; else re-tuning is set aside
         let retune = self.reference.is_none();
         if let Some(reference) = &self.reference {
-            let (ref_records, ref_opts) =
-                self.twin(reference.clone(), self.out.join("reference/twin")).prepare()?;
+            let (ref_records, ref_opts) = self
+                .twin(reference.clone(), self.out.join("reference/twin"))
+                .prepare()?;
             let ref_twins = crate::twin::replay::replay(&ref_records, &ref_opts)
                 .context("the reference campaign's twin")?;
             let (m, changes) =
@@ -159,7 +162,15 @@ impl DiagnoseCmd {
             campaign::run(&records, &opts, &candidates, retune, self.signature_seeds)?;
         super::twin::print_table(&twins);
         if let (Some(e), Some(r)) = (applied, &ranked) {
-            let a = crate::diagnose::apply::apply(e, r, &records, &twins, &opts.model, &opts, &self.out)?;
+            let a = crate::diagnose::apply::apply(
+                e,
+                r,
+                &records,
+                &twins,
+                &opts.model,
+                &opts,
+                &self.out,
+            )?;
             println!(
                 "\napplied {} at strength {:.5} ± {:.5}: error {:.2} -> {:.2}, held out {:.2} -> {:.2} (RMS z); model written to {}",
                 a.effect, a.strength, a.strength_sd, a.error_before, a.error_after,
@@ -176,7 +187,10 @@ impl DiagnoseCmd {
         }
         crate::diagnose::report::write(&self.out, &d, &twins, ranked.as_ref(), &json)?;
         if let Some(r) = &ranked {
-            println!("\n{:<20} {:>8} {:>12}  {:<24} confusable with", "effect", "share", "strength", "95 % interval");
+            println!(
+                "\n{:<20} {:>8} {:>12}  {:<24} confusable with",
+                "effect", "share", "strength", "95 % interval"
+            );
             for c in &r.ranking.ranking {
                 println!(
                     "{:<20} {:>7.0}% {:>12.5}  [{:.5}, {:.5}]{} {}",
@@ -190,7 +204,10 @@ impl DiagnoseCmd {
                 );
             }
             if !r.ranking.not_visible.is_empty() {
-                println!("not visible on this campaign: {}", r.ranking.not_visible.join(", "));
+                println!(
+                    "not visible on this campaign: {}",
+                    r.ranking.not_visible.join(", ")
+                );
             }
             if let Some(n) = &r.next {
                 println!(
@@ -203,7 +220,11 @@ impl DiagnoseCmd {
         println!(
             "wrote {} (diagnosis.md, diagnosis.html, heatmap.png{}) and {} ({:.0} s)",
             self.out.display(),
-            if ranked.is_some() { ", signatures.png" } else { "" },
+            if ranked.is_some() {
+                ", signatures.png"
+            } else {
+                ""
+            },
             json.display(),
             started.elapsed().as_secs_f64()
         );

@@ -112,7 +112,11 @@ pub fn apply(
     out: &Path,
 ) -> Result<Applied> {
     let info = effect.info();
-    let Some(&(col, _)) = ranked.plan.candidates.iter().find(|(_, i)| i.name == info.name)
+    let Some(&(col, _)) = ranked
+        .plan
+        .candidates
+        .iter()
+        .find(|(_, i)| i.name == info.name)
     else {
         bail!(
             "--apply {}: the effect was not among the candidates tried",
@@ -150,7 +154,11 @@ pub fn apply(
     let mut held_z = vec![f64::NAN; pb.rows.len()];
     for (p, rec) in records.iter().enumerate() {
         let (m_p, ..) = fitted(ranked, col, model, effect, &|row| row.run != p)?;
-        let t = rerun(&m_p, std::slice::from_ref(rec), &format!("held_out_{}", rec.run.run.id))?;
+        let t = rerun(
+            &m_p,
+            std::slice::from_ref(rec),
+            &format!("held_out_{}", rec.run.run.id),
+        )?;
         dem_runs += seeds;
         if let Some(t) = t.first() {
             for (i, z) in z_at(pb, p, t) {

@@ -18,12 +18,18 @@ use anyhow::{bail, Context, Result};
 /// two is.
 pub struct Plan {
     pub variants: Vec<Variant>,
+    /// The candidate effects themselves, in the order of `candidates`.
+    pub effects: Vec<&'static dyn Effect>,
     pub base: Vec<(usize, EffectInfo)>,
     pub candidates: Vec<(usize, EffectInfo)>,
 }
 
 impl Plan {
-    pub fn new(model: &ModelFile, retune: bool, candidates: &[&dyn Effect]) -> Result<Plan> {
+    pub fn new(
+        model: &ModelFile,
+        retune: bool,
+        candidates: &[&'static dyn Effect],
+    ) -> Result<Plan> {
         let mut variants = vec![Variant {
             label: "nominal".into(),
             model: model.clone(),
@@ -43,6 +49,7 @@ impl Plan {
             variants.push(Variant::of(model, *e, i.probe, i.name.into())?);
         }
         Ok(Plan {
+            effects: candidates.to_vec(),
             variants,
             base,
             candidates: cands,
@@ -72,6 +79,15 @@ pub fn seeds(model: &ModelFile, n: usize) -> Vec<u64> {
     (0..n).map(|k| model.twin.seed_k(k)).collect()
 }
 
+/// How many of the leading candidates have their signature retaken at the fitted
+/// strength.
+pub const RETAKEN: usize = 3;
+
+/// The library effects a plan's candidates are (by name), for retaking signatures.
+fn candidates_of(plan: &Plan) -> &[&'static dyn Effect] {
+    &plan.effects
+}
+
 /// Everything the ranking made, for the report and for `--apply`.
 pub struct Ranked {
     pub plan: Plan,
@@ -89,15 +105,56 @@ pub fn rank(
     signature_seeds: &[u64],
     dem: &DemOptions,
 ) -> Result<Ranked> {
-    let readings = signatures::read_all(records, &plan.variants, signature_seeds, dem)
+    let mut readings = signatures::read_all(records, &plan.variants, signature_seeds, dem)
         .context("the candidates' signatures")?;
-    let problem = Problem::build(twins, &readings, signature_seeds.len());
+    let mut problem = Problem::build(twins, &readings, signature_seeds.len());
     if problem.rows.is_empty() {
         bail!("no run of the campaign has a measure both measured and predicted to fit");
     }
-    let Some(ranking) = ranking::rank(&problem, &plan.base, &plan.candidates) else {
+    let Some(mut ranking) = ranking::rank(&problem, &plan.base, &plan.candidates) else {
         bail!("the fit's equations are singular: the signatures are degenerate");
     };
+    // The confirmation: the leading candidates whose fitted strength is far from the
+    // probe have their signature retaken at that strength (the secant replaces the
+    // tangent; the measures are not linear in a strength) and all are ranked again.
+    let retake: Vec<(usize, f64)> = ranking
+        .ranking
+        .iter()
+        .filter(|r| r.significant)
+        .take(RETAKEN)
+        .filter_map(|r| {
+            let (col, info) = plan.candidates.iter().find(|(_, i)| i.name == r.effect)?;
+            let far = ((r.strength - info.probe) / info.probe).abs() > 0.25;
+            (r.strength != 0.0 && far).then_some((*col, r.strength))
+        })
+        .collect();
+    if !retake.is_empty() {
+        let mut vars = vec![plan.variants[0].clone()];
+        for &(col, s) in &retake {
+            let v = &plan.variants[col + 1];
+            let e = super::effects::find(candidates_of(&plan), &v.label)?;
+            vars.push(Variant::of(
+                &plan.variants[0].model,
+                e,
+                s,
+                format!("{}@{s:.4}", v.label),
+            )?);
+        }
+        let again = signatures::read_all(records, &vars, signature_seeds, dem)
+            .context("the leading candidates' signatures at their fitted strengths")?;
+        for (k, &(col, s)) in retake.iter().enumerate() {
+            let probe = plan
+                .candidates
+                .iter()
+                .find(|c| c.0 == col)
+                .map_or(s, |c| c.1.probe);
+            readings.retake(col + 1, &again, k + 1, probe, s);
+        }
+        problem = Problem::build(twins, &readings, signature_seeds.len());
+        if let Some(r) = ranking::rank(&problem, &plan.base, &plan.candidates) {
+            ranking = r;
+        }
+    }
     // the best and what it is confused with, at their fitted strengths
     let next = match (ranking.verdict.as_str(), ranking.ranking.first()) {
         ("nothing missing", _) | (_, None) => None,
@@ -110,7 +167,11 @@ pub fn rank(
                     let (col, info) = plan.candidates.iter().find(|(_, i)| i.name == n)?;
                     let r = ranking.ranking.iter().find(|r| &r.effect == n)?;
                     // a candidate fitted to zero would show nothing: take its probe
-                    let s = if r.strength == 0.0 { info.probe } else { r.strength };
+                    let s = if r.strength == 0.0 {
+                        info.probe
+                    } else {
+                        r.strength
+                    };
                     Some((col + 1, *info, s))
                 })
                 .collect();
@@ -154,7 +215,10 @@ pub fn changed_model(
             .map(|c| format!("{} {:+.4}", c.parameter, c.change))
             .collect::<Vec<_>>()
             .join(", "),
-        effect.map_or(String::new(), |(e, s)| format!(", {} {s:.5}", e.info().name))
+        effect.map_or(String::new(), |(e, s)| format!(
+            ", {} {s:.5}",
+            e.info().name
+        ))
     );
     Ok(m)
 }
@@ -194,7 +258,7 @@ pub fn calibrate(
 pub fn run(
     records: &[RunRecord],
     opts: &crate::twin::replay::ReplayOptions,
-    candidates: &[&dyn Effect],
+    candidates: &[&'static dyn Effect],
     retune: bool,
     signature_seeds: usize,
 ) -> Result<(Vec<RunTwin>, super::Diagnosis, Option<Ranked>)> {
@@ -208,7 +272,10 @@ pub fn run(
     let r = rank(records, &twins, plan, &sig_seeds, &opts.dem)?;
     d.verdict = r.ranking.verdict.clone();
     d.summary = r.ranking.summary.clone();
-    d.candidates_tried = candidates.iter().map(|c| c.info().name.to_string()).collect();
+    d.candidates_tried = candidates
+        .iter()
+        .map(|c| c.info().name.to_string())
+        .collect();
     d.ranking = r.ranking.ranking.clone();
     d.next_experiment = r.next.clone();
     d.fit = Some(r.ranking.clone());

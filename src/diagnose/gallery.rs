@@ -22,8 +22,15 @@ pub fn png(path: &Path, r: &Ranked) -> Result<()> {
         .iter()
         .filter_map(|c| {
             let (col, info) = r.plan.candidates.iter().find(|(_, i)| i.name == c.effect)?;
-            let k = if c.strength == 0.0 { 1.0 } else { c.strength / info.probe };
-            Some((c, pb.columns[*col].iter().map(|a| a * k).collect::<Vec<f64>>()))
+            let k = if c.strength == 0.0 {
+                1.0
+            } else {
+                c.strength / info.probe
+            };
+            Some((
+                c,
+                pb.columns[*col].iter().map(|a| a * k).collect::<Vec<f64>>(),
+            ))
         })
         .collect();
     let n = pb.rows.len().max(1);
@@ -42,7 +49,10 @@ pub fn png(path: &Path, r: &Ranked) -> Result<()> {
     let span = left_after_retune
         .iter()
         .chain(strips.iter().flat_map(|s| s.1.iter()))
-        .fold(1.0f64, |m, v| if v.is_finite() { m.max(v.abs()) } else { m })
+        .fold(
+            1.0f64,
+            |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
+        )
         * 1.1;
     for ((c, sig), area) in strips.iter().zip(areas) {
         let mut chart = ChartBuilder::on(&area)
@@ -66,9 +76,9 @@ pub fn png(path: &Path, r: &Ranked) -> Result<()> {
             .x_labels(n.min(16))
             .x_label_formatter(&|x| {
                 let i = x.floor() as usize;
-                pb.rows
-                    .get(i)
-                    .map_or(String::new(), |r| format!("{}:{}", r.run + 1, short(r.measure)))
+                pb.rows.get(i).map_or(String::new(), |r| {
+                    format!("{}:{}", r.run + 1, short(r.measure))
+                })
             })
             .label_style((FONT, 10))
             .draw()
@@ -76,16 +86,19 @@ pub fn png(path: &Path, r: &Ranked) -> Result<()> {
         chart
             .draw_series(sig.iter().enumerate().map(|(i, v)| {
                 let x = i as f64;
-                let colour = if c.significant { RGBColor(33, 102, 172) } else { RGBColor(150, 150, 150) };
+                let colour = if c.significant {
+                    RGBColor(33, 102, 172)
+                } else {
+                    RGBColor(150, 150, 150)
+                };
                 Rectangle::new([(x + 0.15, 0.0), (x + 0.85, *v)], colour.mix(0.7).filled())
             }))
             .map_err(err(path))?;
         chart
             .draw_series(
-                left_after_retune
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| Circle::new((i as f64 + 0.5, *v), 4, RGBColor(178, 24, 43).filled())),
+                left_after_retune.iter().enumerate().map(|(i, v)| {
+                    Circle::new((i as f64 + 0.5, *v), 4, RGBColor(178, 24, 43).filled())
+                }),
             )
             .map_err(err(path))?;
     }

@@ -99,7 +99,9 @@ impl Predictor {
                     c[0] = mean;
                     return c;
                 }
-                let cols: Vec<Vec<f64>> = (0..p).map(|j| rows.iter().map(|r| r.0[j]).collect()).collect();
+                let cols: Vec<Vec<f64>> = (0..p)
+                    .map(|j| rows.iter().map(|r| r.0[j]).collect())
+                    .collect();
                 let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
                 let y: Vec<f64> = rows.iter().map(|r| r.1).collect();
                 super::fit::solve(&y, &refs, &vec![1e-9; p]).map_or(vec![0.0; p], |s| s.coef)
@@ -171,10 +173,14 @@ pub fn suggest(
         .collect();
     let (amin, amax) = points
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
     let (fmin, fmax) = points
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
     let mut best: Option<(f64, f64, f64)> = None;
     for ia in 0..=6 {
         let a = 0.15 + 0.05 * ia as f64;
@@ -199,7 +205,9 @@ pub fn suggest(
                     .iter()
                     .map(|p| {
                         let o = p.at(a, f);
-                        (0..4).map(|m| ((first[m] - o[m]) / sigma[m]).powi(2)).sum::<f64>()
+                        (0..4)
+                            .map(|m| ((first[m] - o[m]) / sigma[m]).powi(2))
+                            .sum::<f64>()
                     })
                     .fold(f64::INFINITY, f64::min)
             };
@@ -245,7 +253,10 @@ mod tests {
             .collect();
         let pr = Predictor::new(&pts, &delta, Basis::AmplitudeFrequency);
         let at = pr.at(0.45, 60.0);
-        assert!((at[0] - 0.9).abs() < 1e-6 && (at[1] - 1.0).abs() < 1e-6, "{at:?}");
+        assert!(
+            (at[0] - 0.9).abs() < 1e-6 && (at[1] - 1.0).abs() < 1e-6,
+            "{at:?}"
+        );
         assert!((at[3] - 1.2).abs() < 1e-6, "{at:?}");
         assert!(basis_of(&pts[..2]) == Basis::Gamma);
         assert!(basis_of(&pts[..1]) == Basis::Constant);

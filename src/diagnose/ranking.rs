@@ -88,11 +88,12 @@ impl Problem {
                 });
                 for (v, col) in cols.iter_mut().enumerate() {
                     let with = readings.readings[v + 1][r][m];
-                    col.push(with.map_or(0.0, |w| (w - nom) / meas.sigma));
+                    let k = readings.scale[v + 1];
+                    col.push(with.map_or(0.0, |w| k * (w - nom) / meas.sigma));
                     noise[v].push(if readings.same_runs[v + 1] {
                         0.0
                     } else {
-                        meas.seed_sd * (2.0 / seeds.max(1) as f64).sqrt() / meas.sigma
+                        k.abs() * meas.seed_sd * (2.0 / seeds.max(1) as f64).sqrt() / meas.sigma
                     });
                 }
             }
@@ -112,7 +113,9 @@ impl Problem {
 
     /// The problem on the rows `keep` says yes to (leave one operating point out).
     pub fn subset(&self, keep: impl Fn(&Row) -> bool) -> Problem {
-        let idx: Vec<usize> = (0..self.rows.len()).filter(|&i| keep(&self.rows[i])).collect();
+        let idx: Vec<usize> = (0..self.rows.len())
+            .filter(|&i| keep(&self.rows[i]))
+            .collect();
         let pick = |v: &Vec<f64>| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
         Problem {
             rows: idx.iter().map(|&i| self.rows[i].clone()).collect(),
@@ -144,19 +147,24 @@ pub fn fit_with(
     base: &[(usize, EffectInfo)],
     cand: Option<(usize, EffectInfo)>,
 ) -> Option<Fitted> {
-    let mut cols: Vec<&[f64]> = base.iter().map(|(i, _)| pb.columns[*i].as_slice()).collect();
+    let mut cols: Vec<&[f64]> = base
+        .iter()
+        .map(|(i, _)| pb.columns[*i].as_slice())
+        .collect();
     let mut prec: Vec<f64> = base
         .iter()
-        .map(|(_, info)| {
-            info.prior_sd
-                .map_or(1e-8, |sd| (info.probe / sd).powi(2))
-        })
+        .map(|(_, info)| info.prior_sd.map_or(1e-8, |sd| (info.probe / sd).powi(2)))
         .collect();
     let nb = base.len();
     let base_of = |s: &Solution| -> (Vec<f64>, Vec<f64>) {
         base.iter()
             .enumerate()
-            .map(|(j, (_, info))| (s.coef[j] * info.probe, s.cov[(j, j)].sqrt() * info.probe.abs()))
+            .map(|(j, (_, info))| {
+                (
+                    s.coef[j] * info.probe,
+                    s.cov[(j, j)].sqrt() * info.probe.abs(),
+                )
+            })
             .unzip()
     };
     let Some((ci, info)) = cand else {
@@ -269,7 +277,10 @@ pub fn rank(
     let chi2_0 = f0.solution.chi2;
     let nu0 = (n - f0.solution.edf).max(1.0);
     let p0 = chi2_sf(chi2_0, nu0);
-    let base_cols: Vec<&[f64]> = base.iter().map(|(i, _)| pb.columns[*i].as_slice()).collect();
+    let base_cols: Vec<&[f64]> = base
+        .iter()
+        .map(|(i, _)| pb.columns[*i].as_slice())
+        .collect();
     let base_prec: Vec<f64> = base
         .iter()
         .map(|(_, info)| info.prior_sd.map_or(1e-8, |sd| (info.probe / sd).powi(2)))

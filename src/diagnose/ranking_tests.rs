@@ -2,8 +2,8 @@
 //! one candidate's signature, one that re-tuning absorbs, one that is noise, one that no
 //! candidate can make.
 
-use super::effects::EffectInfo;
-use super::ranking::{rank, Problem, Row};
+use super::{rank, Problem, Row};
+use crate::diagnose::effects::EffectInfo;
 
 fn info(name: &'static str, probe: f64, bounds: (f64, f64), prior_sd: Option<f64>) -> EffectInfo {
     EffectInfo {
@@ -20,12 +20,21 @@ fn info(name: &'static str, probe: f64, bounds: (f64, f64), prior_sd: Option<f64
 
 /// 12 residuals (3 runs x 4 measures); columns: one base parameter, then three
 /// candidates with distinct shapes, the third nearly the second.
-fn problem(y: &[f64]) -> (Problem, Vec<(usize, EffectInfo)>, Vec<(usize, EffectInfo)>) {
+/// Columns of a problem with their infos.
+type Columns = Vec<(usize, EffectInfo)>;
+
+fn problem(y: &[f64]) -> (Problem, Columns, Columns) {
     let n = y.len();
     let base: Vec<f64> = (0..n).map(|i| if i % 4 == 0 { 2.0 } else { 0.0 }).collect();
     let a: Vec<f64> = (0..n).map(|i| [0.0, 3.0, 3.0, 0.0][i % 4]).collect();
-    let b: Vec<f64> = (0..n).map(|i| [1.0, 0.0, 0.0, 4.0][i % 4] * (1 + i / 4) as f64).collect();
-    let c: Vec<f64> = b.iter().enumerate().map(|(i, v)| v * 1.02 + 0.05 * (i % 2) as f64).collect();
+    let b: Vec<f64> = (0..n)
+        .map(|i| [1.0, 0.0, 0.0, 4.0][i % 4] * (1 + i / 4) as f64)
+        .collect();
+    let c: Vec<f64> = b
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * 1.02 + 0.05 * (i % 2) as f64)
+        .collect();
     let rows = (0..n)
         .map(|i| Row {
             run: i / 4,
@@ -54,17 +63,25 @@ fn problem(y: &[f64]) -> (Problem, Vec<(usize, EffectInfo)>, Vec<(usize, EffectI
 
 /// A fixed, small "noise" (deterministic, unit-ish scale, no structure).
 fn noise(i: usize) -> f64 {
-    [0.3, -0.5, 0.2, 0.4, -0.1, -0.6, 0.5, 0.1, -0.3, 0.6, -0.2, -0.4][i % 12]
+    [
+        0.3, -0.5, 0.2, 0.4, -0.1, -0.6, 0.5, 0.1, -0.3, 0.6, -0.2, -0.4,
+    ][i % 12]
 }
 
 #[test]
 fn a_candidates_own_signature_is_ranked_first_with_its_strength() {
-    let y: Vec<f64> = (0..12).map(|i| 2.5 * [0.0, 3.0, 3.0, 0.0][i % 4] + noise(i)).collect();
+    let y: Vec<f64> = (0..12)
+        .map(|i| 2.5 * [0.0, 3.0, 3.0, 0.0][i % 4] + noise(i))
+        .collect();
     let (pb, base, cands) = problem(&y);
     let r = rank(&pb, &base, &cands).expect("fits");
     assert_eq!(r.verdict, "effect", "{}", r.summary);
     assert_eq!(r.ranking[0].effect, "a");
-    assert!((r.ranking[0].strength - 2.5).abs() < 0.2, "{:?}", r.ranking[0]);
+    assert!(
+        (r.ranking[0].strength - 2.5).abs() < 0.2,
+        "{:?}",
+        r.ranking[0]
+    );
     assert!(r.ranking[0].share_explained > 0.9);
     let [lo, hi] = r.ranking[0].interval;
     assert!(lo < 2.5 && 2.5 < hi);
@@ -88,19 +105,28 @@ fn nearly_equal_signatures_are_reported_as_confusable() {
 #[test]
 fn what_re_tuning_absorbs_is_nothing_missing() {
     // a shift of the first measure only: the base parameter's shape
-    let y: Vec<f64> = (0..12).map(|i| if i % 4 == 0 { 1.6 } else { 0.0 } + 0.5 * noise(i)).collect();
+    let y: Vec<f64> = (0..12)
+        .map(|i| if i % 4 == 0 { 1.6 } else { 0.0 } + 0.5 * noise(i))
+        .collect();
     let (pb, base, cands) = problem(&y);
     let r = rank(&pb, &base, &cands).expect("fits");
     assert_eq!(r.verdict, "nothing missing", "{}", r.summary);
     assert!(r.chi2_retuned < r.chi2_as_is);
-    assert!((r.retuning[0].change - (-0.16)).abs() < 0.08, "{:?}", r.retuning);
+    assert!(
+        (r.retuning[0].change - (-0.16)).abs() < 0.08,
+        "{:?}",
+        r.retuning
+    );
 }
 
 #[test]
 fn noise_alone_is_nothing_missing() {
     let y: Vec<f64> = (0..12).map(noise).collect();
     let (pb, base, cands) = problem(&y);
-    assert_eq!(rank(&pb, &base, &cands).expect("fits").verdict, "nothing missing");
+    assert_eq!(
+        rank(&pb, &base, &cands).expect("fits").verdict,
+        "nothing missing"
+    );
 }
 
 #[test]
@@ -118,7 +144,9 @@ fn a_shape_no_candidate_makes_is_unexplained() {
 #[test]
 fn a_strength_past_its_bound_is_held_there() {
     // candidate a may not be negative: the residual is a's shape with the wrong sign
-    let y: Vec<f64> = (0..12).map(|i| -2.0 * [0.0, 3.0, 3.0, 0.0][i % 4]).collect();
+    let y: Vec<f64> = (0..12)
+        .map(|i| -2.0 * [0.0, 3.0, 3.0, 0.0][i % 4])
+        .collect();
     let (pb, base, cands) = problem(&y);
     let r = rank(&pb, &base, &cands).expect("fits");
     let a = r.ranking.iter().find(|c| c.effect == "a").expect("ranked");

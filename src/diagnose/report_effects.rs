@@ -29,7 +29,10 @@ pub fn what_is_missing(
         fit.residuals, fit.chi2_as_is, fit.chi2_retuned, fit.dof_retuned, fit.p_retuned
     );
     if !fit.retuning.is_empty() {
-        let _ = writeln!(s, "| base parameter | re-tuning absorbs | sd |\n|---|---:|---:|");
+        let _ = writeln!(
+            s,
+            "| base parameter | re-tuning absorbs | sd |\n|---|---:|---:|"
+        );
         for r in &fit.retuning {
             let _ = writeln!(s, "| {} | {:+.4} | {:.4} |", r.parameter, r.change, r.sd);
         }
@@ -114,7 +117,10 @@ pub fn what_is_missing(
                 .join(", "),
             a.model_file
         );
-        let _ = writeln!(s, "| run | error before | after | held out, after |\n|---|---:|---:|---:|");
+        let _ = writeln!(
+            s,
+            "| run | error before | after | held out, after |\n|---|---:|---:|---:|"
+        );
         for r in &a.runs {
             let _ = writeln!(
                 s,

@@ -53,6 +53,10 @@ pub type Reading = [Option<f64>; 4];
 pub struct Readings {
     pub labels: Vec<String>,
     pub readings: Vec<Vec<Reading>>,
+    /// Per variant: what its difference from the first is multiplied by to be per probe
+    /// strength (1 when it was taken at the probe; probe / strength for a signature
+    /// retaken at a fitted strength, a secant).
+    pub scale: Vec<f64>,
     /// Whether a variant made exactly the first variant's DEM runs (it changes only the
     /// gauge's reading): its difference from the first then holds no seed noise.
     pub same_runs: Vec<bool>,
@@ -168,12 +172,23 @@ pub fn read_all(
         .collect();
     let same_runs = which.iter().map(|w| Some(w) == which.first()).collect();
     Ok(Readings {
+        scale: vec![1.0; variants.len()],
         same_runs,
         labels: variants.iter().map(|v| v.label.clone()).collect(),
         readings,
         dem_runs: asked,
         distinct_runs: distinct,
     })
+}
+
+impl Readings {
+    /// Variant `v`'s reading replaced by `other`'s variant `w`, taken at `strength`
+    /// where the probe is `probe`: the signature becomes the secant to that strength.
+    pub fn retake(&mut self, v: usize, other: &Readings, w: usize, probe: f64, strength: f64) {
+        self.readings[v] = other.readings[w].clone();
+        self.same_runs[v] = other.same_runs[w];
+        self.scale[v] = probe / strength;
+    }
 }
 
 #[cfg(test)]

@@ -47,6 +47,10 @@ pub struct HeapGauge {
     pub offset_mm: f64,
     #[serde(default)]
     pub lag_s: f64,
+    /// The end of the gauge's range (mm): beyond it the reading stays there (a laser
+    /// or camera whose window the heap outgrows). None: no end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_mm: Option<f64>,
 }
 
 fn laser_rate() -> f64 {
@@ -97,6 +101,7 @@ impl Default for HeapGauge {
             gain: 1.0,
             offset_mm: 0.0,
             lag_s: 0.0,
+            range_mm: None,
         }
     }
 }
@@ -189,6 +194,9 @@ impl HeapGauge {
         if !self.offset_mm.is_finite() {
             anyhow::bail!("{prefix}.offset_mm = {}: must be finite", self.offset_mm);
         }
+        if let Some(r) = self.range_mm.filter(|r| !(r.is_finite() && *r > 0.0)) {
+            anyhow::bail!("{prefix}.range_mm = {r}: must be a positive number");
+        }
         Ok(())
     }
 
@@ -203,6 +211,9 @@ impl HeapGauge {
                 let tk = k as f64 / self.rate_hz;
                 let truth = interp(t, h, tk - self.lag_s);
                 let mut y = self.offset_mm + self.gain * truth;
+                if let Some(r) = self.range_mm {
+                    y = y.min(r);
+                }
                 if self.noise_mm > 0.0 {
                     y += noise.as_ref().map_or(0.0, |d| d.sample(&mut rng));
                 }
@@ -265,6 +276,7 @@ mod tests {
             gain: 2.0,
             offset_mm: 1.0,
             lag_s: 0.2,
+            range_mm: None,
         };
         let t = [0.0, 10.0];
         let h = [0.0, 10.0];
@@ -273,5 +285,15 @@ mod tests {
         // at 1.0 s: 1 + 2 x 0.8 = 2.6
         assert!((r[10].1 - 2.6).abs() < 1e-9, "{:?}", r[10]);
         assert!((r[1].1 - 1.0).abs() < 1e-9);
+        // a gauge whose range ends at 2 mm reads 2 mm beyond it
+        let clipped = HeapGauge {
+            range_mm: Some(2.0),
+            ..g
+        };
+        let r = clipped.read(&t, &h, 1.0, 1);
+        assert!(
+            (r[10].1 - 2.0).abs() < 1e-9 && (r[3].1 - 1.2).abs() < 1e-9,
+            "{r:?}"
+        );
     }
 }

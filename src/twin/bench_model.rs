@@ -134,14 +134,17 @@ impl TroughMotion {
             }
         }
         if !self.phase_deg.is_finite() {
-            bail!("trough_motion.phase_deg = {}: must be finite", self.phase_deg);
+            bail!(
+                "trough_motion.phase_deg = {}: must be finite",
+                self.phase_deg
+            );
         }
         Ok(())
     }
 
     /// The cross-axis motion a case's drive gets (none when neutral).
     pub fn section(&self) -> Option<CrossAxisSection> {
-        (!self.is_neutral()).then(|| CrossAxisSection {
+        (!self.is_neutral()).then_some(CrossAxisSection {
             normal_fraction: self.normal_fraction,
             lateral_fraction: self.lateral_fraction,
             phase_deg: self.phase_deg,
@@ -160,7 +163,10 @@ impl SensorModel {
             bail!("sensors.heap_gain = {g}: must be between 0.1 and 10");
         }
         if !self.heap_offset_mm.is_finite() {
-            bail!("sensors.heap_offset_mm = {}: must be finite", self.heap_offset_mm);
+            bail!(
+                "sensors.heap_offset_mm = {}: must be finite",
+                self.heap_offset_mm
+            );
         }
         let l = self.heap_lag_s;
         if !(l.is_finite() && (0.0..=10.0).contains(&l)) {
@@ -221,7 +227,10 @@ mod tests {
             ..SensorModel::default()
         };
         let y = s.read(&[0.0, 1.0], &[0.0, 3.0]);
-        assert!((y[0] - 0.5).abs() < 1e-12 && (y[1] - 3.5).abs() < 1e-12, "{y:?}");
+        assert!(
+            (y[0] - 0.5).abs() < 1e-12 && (y[1] - 3.5).abs() < 1e-12,
+            "{y:?}"
+        );
     }
 
     #[test]
@@ -256,13 +265,19 @@ mod tests {
         }
         .check()
         .expect_err("45 deg");
-        assert!(e.to_string().contains("as_built.inclination_offset_deg"), "{e}");
+        assert!(
+            e.to_string().contains("as_built.inclination_offset_deg"),
+            "{e}"
+        );
         let e = TroughMotion {
             normal_fraction: 2.0,
             ..TroughMotion::default()
         }
         .check()
         .expect_err("fraction 2");
-        assert!(e.to_string().contains("trough_motion.normal_fraction"), "{e}");
+        assert!(
+            e.to_string().contains("trough_motion.normal_fraction"),
+            "{e}"
+        );
     }
 }

@@ -19,8 +19,8 @@ impl Effect for Cohesion {
             mechanism: "an attraction of energy density k times the contact area at every \
                         contact: humid beads, liquid bridges, charge",
             strength: "cohesion energy density k (J/m^3)",
-            probe: 4000.0,
-            bounds: (0.0, 1.0e5),
+            probe: 3.0e5,
+            bounds: (0.0, 5.0e6),
             isolate: "the angle of repose of the same beads (cohesion raises it sharply); \
                       the air's humidity",
             prior_sd: None,

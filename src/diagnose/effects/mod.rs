@@ -128,7 +128,11 @@ mod tests {
             let i = e.info();
             let mut m = base.clone();
             e.apply(&mut m, 0.0).expect("zero");
-            assert_eq!(m, base, "{}: strength 0 must leave the model as it is", i.name);
+            assert_eq!(
+                m, base,
+                "{}: strength 0 must leave the model as it is",
+                i.name
+            );
             let mut m = base.clone();
             e.apply(&mut m, i.probe).expect("probe");
             assert_ne!(m, base, "{}: the probe must change the model", i.name);
@@ -148,7 +152,10 @@ mod tests {
         let n = names.len();
         names.dedup();
         assert_eq!(names.len(), n);
-        assert_eq!(find(LIBRARY, "cohesion").expect("there").info().name, "cohesion");
+        assert_eq!(
+            find(LIBRARY, "cohesion").expect("there").info().name,
+            "cohesion"
+        );
         let e = find(LIBRARY, "magic").err().expect("unknown").to_string();
         assert!(e.contains("magic") && e.contains("cohesion"), "{e}");
         let s = select(LIBRARY, "gauge_gain, cohesion").expect("two");

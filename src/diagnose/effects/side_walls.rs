@@ -29,7 +29,10 @@ impl Effect for SideWallFriction {
             return Ok(());
         }
         let floor = pair_value(model, "friction_pw")?;
-        let walls = model.contact.side_walls.get_or_insert_with(toml::Table::new);
+        let walls = model
+            .contact
+            .side_walls
+            .get_or_insert_with(toml::Table::new);
         let had = walls
             .get("friction")
             .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
