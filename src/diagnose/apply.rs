@@ -84,17 +84,7 @@ fn fitted(
     let Some(f) = ranking::fit_with(&pb, &pb.y(), &ranked.plan.base, Some((col, info))) else {
         bail!("the fit of {} is singular", info.name);
     };
-    let changes: Vec<Retuned> = ranked
-        .plan
-        .base
-        .iter()
-        .zip(f.base.iter().zip(&f.base_sd))
-        .map(|((_, i), (c, sd))| Retuned {
-            parameter: i.name.into(),
-            change: *c,
-            sd: *sd,
-        })
-        .collect();
+    let changes = super::campaign::retuned(&ranked.plan.base, &f);
     let s = f.strength.unwrap_or(0.0);
     let m = changed_model(model, &changes, Some((effect, s)))?;
     Ok((m, s, f.strength_sd.unwrap_or(f64::NAN), changes))

@@ -223,6 +223,18 @@ pub fn changed_model(
     Ok(m)
 }
 
+/// The base parameters' changes of a fit, named.
+pub fn retuned(base: &[(usize, EffectInfo)], f: &ranking::Fitted) -> Vec<Retuned> {
+    base.iter()
+        .zip(f.base.iter().zip(&f.base_sd))
+        .map(|((_, i), (c, sd))| Retuned {
+            parameter: i.name.into(),
+            change: *c,
+            sd: *sd,
+        })
+        .collect()
+}
+
 /// Calibrates the base parameters on a reference campaign's replay: the model with them
 /// re-tuned (no candidate), and the changes.
 pub fn calibrate(
@@ -239,16 +251,7 @@ pub fn calibrate(
     let Some(f) = ranking::fit_with(&problem, &problem.y(), &plan.base, None) else {
         bail!("the reference's fit is singular");
     };
-    let changes: Vec<Retuned> = plan
-        .base
-        .iter()
-        .zip(f.base.iter().zip(&f.base_sd))
-        .map(|((_, i), (c, sd))| Retuned {
-            parameter: i.name.into(),
-            change: *c,
-            sd: *sd,
-        })
-        .collect();
+    let changes = retuned(&plan.base, &f);
     let m = changed_model(model, &changes, None)?;
     Ok((m, changes))
 }

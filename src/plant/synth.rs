@@ -248,20 +248,11 @@ pub fn synthesise(
         .enumerate()
         .zip(all.into_iter().zip(&motions))
     {
-        let t: Vec<f64> = rows
-            .iter()
-            .filter(|r| r.t_s >= -1e-9)
-            .map(|r| r.t_s)
-            .collect();
-        let h: Vec<f64> = rows
-            .iter()
-            .filter(|r| r.t_s >= -1e-9)
-            .map(|r| r.heap_height_mm)
-            .collect();
         let seed = plant_seed(spec.campaign.seed, k) ^ 0x5EED_5E45_0000_0000;
         let disp = spec.laser.read(&|t| m.at(t).0, off, seed);
         // the truth model's own gauge and silo ([sensors]), then the bench's gauge
-        let read = truth.sensors.read(&t, &h);
+        let crate::twin::compare::Curve { t, h: read } =
+            crate::twin::replay::gauge_curve(&rows, truth);
         let heap = spec.heap_gauge.read(&t, &read, t_end, seed.wrapping_add(1));
         let dir = out.join(&p.id);
         write_record(&dir, &spec.run_toml(k), &disp, &heap, &spec.motion)?;
