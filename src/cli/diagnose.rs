@@ -176,7 +176,7 @@ impl DiagnoseCmd {
                 a.effect, a.strength, a.strength_sd, a.error_before, a.error_after,
                 a.held_out_before, a.held_out_after, a.model_file
             );
-            campaign::record_applied(&mut d, a);
+            a.record_into(&mut d);
         }
         let json = self
             .json

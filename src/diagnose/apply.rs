@@ -48,6 +48,17 @@ pub struct Applied {
     pub dem_runs: usize,
 }
 
+impl Applied {
+    /// Fills the diagnosis's `--apply` fields (`error_before` and the rest) with this.
+    pub fn record_into(self, d: &mut super::Diagnosis) {
+        d.error_before = Some(self.error_before);
+        d.error_after = Some(self.error_after);
+        d.held_out_before = Some(self.held_out_before);
+        d.held_out_after = Some(self.held_out_after);
+        d.apply = Some(self);
+    }
+}
+
 /// The residual z of `twin`'s measures at the problem's rows of run `run`, in the base
 /// sigmas (None where the rerun has no value).
 fn z_at(pb: &Problem, run: usize, twin: &RunTwin) -> Vec<(usize, f64)> {

@@ -284,12 +284,3 @@ pub fn run(
     d.fit = Some(r.ranking.clone());
     Ok((twins, d, Some(r)))
 }
-
-/// Fills the diagnosis's `--apply` fields from what applying did.
-pub fn record_applied(d: &mut super::Diagnosis, a: super::apply::Applied) {
-    d.error_before = Some(a.error_before);
-    d.error_after = Some(a.error_after);
-    d.held_out_before = Some(a.held_out_before);
-    d.held_out_after = Some(a.held_out_after);
-    d.apply = Some(a);
-}
