@@ -360,6 +360,17 @@ async fn relay(
                         if let Err(e) = port.reopen() {
                             tracing::error!("simulated box: cannot reopen its line: {e}");
                         }
+                        // A pulled cable loses the replies that were on their way.
+                        while let Ok(Ok(n)) = tokio::time::timeout(
+                            Duration::from_millis(2),
+                            inner.read(&mut from_server),
+                        )
+                        .await
+                        {
+                            if n == 0 {
+                                break;
+                            }
+                        }
                     }
                     Fault::Reboot => {
                         let mut st = lock(&state);
