@@ -5,7 +5,8 @@
 //! campaign with nothing hidden, or with an effect too weak to matter, gives `nothing
 //! missing`; one with an effect outside the library gives `unexplained`; and campaigns
 //! made by LIGGGHTS (tests/fixtures/liggghts_micro), not by this engine, are diagnosed
-//! alike. The campaigns share one bench, so the first test's signatures serve them all:
+//! alike; and with a known-good reference campaign, what differs from it is found. The
+//! campaigns share one bench, so the first test's signatures serve them all:
 //! the tests take turns (a lock) on one cache.
 
 use std::path::{Path, PathBuf};
@@ -38,9 +39,8 @@ fn run_ok(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// Synthesises the campaign `name` and diagnoses it (with `extra` arguments); returns
-/// the JSON and what was printed.
-fn diagnose(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
+/// The records of the campaign `name`, synthesised on first use.
+fn records(name: &str) -> PathBuf {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let spec = root.join(format!("configs/campaigns/hidden/{name}.toml"));
     let records = tmp().join(name);
@@ -53,9 +53,16 @@ fn diagnose(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
             "--quiet",
         ]);
     }
+    records
+}
+
+/// Synthesises the campaign `name` and diagnoses it (with `extra` arguments); returns
+/// the JSON and what was printed.
+fn diagnose(name: &str, extra: &[&str]) -> (serde_json::Value, String) {
+    let records = records(name);
     let out = tmp().join(format!(
         "{name}_diagnosis{}",
-        extra.join("").replace(['-', ','], "_")
+        extra.join("").replace(['-', ',', '/', '.'], "_")
     ));
     let mut args = vec![
         "diagnose",
@@ -132,6 +139,45 @@ fn nothing_hidden_and_too_weak_to_matter_are_nothing_missing() {
         let (d, printed) = diagnose(name, &[]);
         assert_eq!(d["verdict"], "nothing missing", "{name}: {printed}");
     }
+}
+
+/// A known-good reference campaign (nothing hidden) fixes the base parameters first; the
+/// campaign diagnosed against it is told what differs from it (the silo's packing), with
+/// no re-tuning left to absorb it.
+#[test]
+fn a_reference_campaign_fixes_the_base_and_what_differs_is_found() {
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let reference = records("micro_none");
+    let (d, printed) = diagnose(
+        "micro_silo_packing",
+        &[
+            "--reference",
+            reference.to_str().expect("path"),
+            "--candidates",
+            "gauge_gain,gauge_offset,gauge_lag,silo_packing",
+        ],
+    );
+    assert!(printed.contains("calibrated on"), "{printed}");
+    let r = &d["reference"];
+    let changed: Vec<&str> = r["calibrated"]
+        .as_array()
+        .expect("calibrated")
+        .iter()
+        .filter_map(|c| c["parameter"].as_str())
+        .collect();
+    assert_eq!(changed.len(), 3, "{r:#}");
+    let model = r["model_file"].as_str().expect("model file");
+    vibrotwin::twin::model::ModelFile::load(Some(Path::new(model)), &[])
+        .expect("the calibrated model loads");
+    assert!(
+        d["fit"]["retuning"]
+            .as_array()
+            .is_some_and(|a| a.is_empty()),
+        "held, not re-tuned: {:#}",
+        d["fit"]["retuning"]
+    );
+    assert_eq!(d["verdict"], "effect", "{printed}");
+    assert!(found(&d, "silo_packing"), "{:#}", d["ranking"]);
 }
 
 // docs/ADDING-AN-EFFECT.md's worked example, compiled as the page shows it: its file

@@ -102,6 +102,7 @@ impl DiagnoseCmd {
 
         // a reference campaign fixes the base parameters; else re-tuning is set aside
         let retune = self.reference.is_none();
+        let mut calibrated = None;
         if let Some(reference) = &self.reference {
             let (ref_records, ref_opts) = self
                 .twin(reference.clone(), self.out.join("reference/twin"))
@@ -127,6 +128,11 @@ impl DiagnoseCmd {
             );
             opts.model = m;
             opts.model_origin = format!("{} (calibrated on the reference)", opts.model_origin);
+            calibrated = Some(crate::diagnose::Reference {
+                campaign: reference.display().to_string(),
+                calibrated: changes,
+                model_file: file.display().to_string(),
+            });
         }
         let plan = Plan::new(&opts.model, retune, &candidates)?;
         let beads_seconds: f64 = records
@@ -160,6 +166,7 @@ impl DiagnoseCmd {
 
         let (twins, mut d, ranked) =
             campaign::run(&records, &opts, &candidates, retune, self.signature_seeds)?;
+        d.reference = calibrated;
         super::twin::print_table(&twins);
         if let (Some(e), Some(r)) = (applied, &ranked) {
             let a = crate::diagnose::apply::apply(

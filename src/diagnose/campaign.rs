@@ -83,6 +83,27 @@ pub fn seeds(model: &ModelFile, n: usize) -> Vec<u64> {
 /// strength.
 pub const RETAKEN: usize = 3;
 
+/// The strength a candidate fitted at `fitted` has its signature retaken at: the nearest
+/// of the probe's multiples by powers of sqrt(2), with the fitted sign, within the
+/// bounds. On a grid, so that another campaign on the same bench (or the same one with
+/// other options) whose fit lands near it finds those runs in the cache; a factor of
+/// sqrt(2) at most from the fit, so the secant is still taken where the fit is. None for
+/// a strength fitted to zero (nothing to retake).
+pub fn retake_strength(info: &EffectInfo, fitted: f64) -> Option<f64> {
+    if fitted == 0.0 || !fitted.is_finite() || info.probe == 0.0 {
+        return None;
+    }
+    let steps = (2.0 * (fitted / info.probe).abs().log2()).round();
+    let sign = if (fitted > 0.0) == (info.probe > 0.0) {
+        1.0
+    } else {
+        -1.0
+    };
+    let s = sign * info.probe * 2f64.powf(steps / 2.0);
+    let s = s.clamp(info.bounds.0, info.bounds.1);
+    (s != 0.0).then_some(s)
+}
+
 /// The library effects a plan's candidates are (by name), for retaking signatures.
 fn candidates_of(plan: &Plan) -> &[&'static dyn Effect] {
     &plan.effects
@@ -124,8 +145,8 @@ pub fn rank(
         .take(RETAKEN)
         .filter_map(|r| {
             let (col, info) = plan.candidates.iter().find(|(_, i)| i.name == r.effect)?;
-            let far = ((r.strength - info.probe) / info.probe).abs() > 0.25;
-            (r.strength != 0.0 && far).then_some((*col, r.strength))
+            let s = retake_strength(info, r.strength)?;
+            (s != info.probe).then_some((*col, s))
         })
         .collect();
     if !retake.is_empty() {
@@ -283,4 +304,47 @@ pub fn run(
     d.next_experiment = r.next.clone();
     d.fit = Some(r.ranking.clone());
     Ok((twins, d, Some(r)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(probe: f64, bounds: (f64, f64)) -> EffectInfo {
+        EffectInfo {
+            name: "x",
+            title: "x",
+            mechanism: "x",
+            strength: "x",
+            probe,
+            bounds,
+            isolate: "x",
+            prior_sd: None,
+        }
+    }
+
+    #[test]
+    fn retakes_land_on_the_probe_s_sqrt2_grid_within_bounds() {
+        let i = info(0.1, (-1.0, 1.0));
+        let at = |s: f64| retake_strength(&i, s).expect("a strength");
+        // near the probe: the probe itself (no retake needed)
+        assert_eq!(at(0.11), 0.1);
+        // two nearby fits share one grid point, so one set of runs serves both
+        assert_eq!(at(0.19), at(0.21));
+        assert!((at(0.2) - 0.2).abs() < 1e-12);
+        assert!((at(0.14) - 0.1 * 2f64.sqrt()).abs() < 1e-12);
+        // the sign is the fit's, the grid point never more than sqrt(2) from the fit
+        assert!((at(-0.05) + 0.05).abs() < 1e-12);
+        for f in [0.013, 0.07, 0.33, 0.8, -0.4] {
+            let r = at(f) / f;
+            assert!(
+                (2f64.powf(-0.25)..=2f64.powf(0.25)).contains(&r),
+                "{f}: {r}"
+            );
+        }
+        // bounds hold, zero has nothing to retake
+        assert_eq!(at(5.0), 1.0);
+        assert_eq!(retake_strength(&i, 0.0), None);
+        assert_eq!(retake_strength(&info(0.1, (0.0, 1.0)), -0.3), None);
+    }
 }

@@ -119,6 +119,19 @@ pub struct Diagnosis {
     pub held_out_after: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub apply: Option<apply::Applied>,
+    /// With `--reference`: the campaign the base parameters were calibrated on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Reference>,
+}
+
+/// The known-good campaign the base parameters were calibrated on (`--reference`), and
+/// what the calibration changed; the diagnosis then speaks of what differs from it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reference {
+    pub campaign: String,
+    pub calibrated: Vec<ranking::Retuned>,
+    /// The calibrated model, which `twin` and `sim` take.
+    pub model_file: String,
 }
 
 /// Slope of y against x by least squares; None under three points or no spread in x.
@@ -250,6 +263,7 @@ pub fn diagnose(twins: &[RunTwin]) -> Diagnosis {
         held_out_before: None,
         held_out_after: None,
         apply: None,
+        reference: None,
     }
 }
 

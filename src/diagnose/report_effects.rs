@@ -37,6 +37,17 @@ pub fn what_is_missing(
             let _ = writeln!(s, "| {} | {:+.4} | {:.4} |", r.parameter, r.change, r.sd);
         }
         let _ = writeln!(s);
+    } else if let Some(r) = &d.reference {
+        let _ = writeln!(
+            s,
+            "The base parameters were calibrated on the reference campaign {} and held \
+             there (model file {}):\n\n| base parameter | calibration's change | sd |\n|---|---:|---:|",
+            r.campaign, r.model_file
+        );
+        for c in &r.calibrated {
+            let _ = writeln!(s, "| {} | {:+.4} | {:.4} |", c.parameter, c.change, c.sd);
+        }
+        let _ = writeln!(s);
     } else {
         let _ = writeln!(
             s,
