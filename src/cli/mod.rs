@@ -58,3 +58,22 @@ impl Cli {
         }
     }
 }
+
+/// The flag a Ctrl-C raises: the run loops stop at their next check and keep what they
+/// finished. Installed on first use and shared after, since a command may prepare
+/// several runs (`diagnose --reference` replays two campaigns) and the handler can be
+/// installed only once per process.
+pub fn stop_flag() -> anyhow::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use anyhow::Context as _;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, OnceLock};
+    static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    if let Some(s) = STOP.get() {
+        return Ok(s.clone());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    Ok(STOP.get_or_init(|| stop).clone())
+}

@@ -4,10 +4,8 @@
 use crate::config;
 use crate::runner::{self, RunOptions};
 use crate::scenario;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 /// Run a DEM simulation of the vibrating trough.
 #[derive(Debug, clap::Args)]
@@ -65,10 +63,7 @@ impl SimCmd {
                 }
             }
         }
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
+        let stop = super::stop_flag()?;
         let opts = RunOptions {
             out: self.out.clone(),
             progress: !self.quiet,

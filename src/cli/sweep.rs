@@ -8,7 +8,7 @@ use crate::sweep::table::{self, TableRow};
 use crate::sweep::{self, cache::Cache, EngineVersion, PointResult, PointStatus, SweepOptions};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 /// Run a study's points in parallel (or on Slurm), cached and resumable.
@@ -90,14 +90,6 @@ pub fn default_cache() -> Result<PathBuf> {
     }
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
-    Ok(stop)
-}
-
 impl SweepCmd {
     pub fn run(self) -> Result<()> {
         if let Some(m) = &self.slurm_task {
@@ -109,7 +101,7 @@ impl SweepCmd {
                     .parse()
                     .context("SLURM_ARRAY_TASK_ID is not a number")?,
             };
-            return slurm::run_task(m, index, stop_flag()?);
+            return slurm::run_task(m, index, super::stop_flag()?);
         }
         let (Some(spec), Some(out)) = (&self.spec, &self.out) else {
             bail!("give a SPEC and --out DIR");
@@ -190,7 +182,7 @@ impl SweepCmd {
             collect_only(points, &cache, &engine)?
         } else if let Some(s) = &slurm_opts {
             let opts = SweepOptions {
-                stop: stop_flag()?,
+                stop: super::stop_flag()?,
                 ..opts
             };
             let plan = slurm::plan(points, &opts, &engine, false)?;
@@ -228,7 +220,7 @@ impl SweepCmd {
             }
         } else {
             let opts = SweepOptions {
-                stop: stop_flag()?,
+                stop: super::stop_flag()?,
                 ..opts
             };
             eprintln!(

@@ -4,8 +4,6 @@
 use crate::plant::synth::{synthesise, CampaignSpec};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 /// Make a synthetic campaign of run records with a known truth.
 #[derive(Debug, clap::Args)]
@@ -48,10 +46,7 @@ impl SynthCmd {
         let jobs = self
             .jobs
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
+        let stop = super::stop_flag()?;
         eprintln!(
             "synth: {} run(s) of campaign '{}', {jobs} DEM runs at a time",
             spec.runs.len(),

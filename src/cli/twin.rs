@@ -5,10 +5,8 @@ use crate::record::read_run;
 use crate::twin::model::ModelFile;
 use crate::twin::replay::{self, ReplayOptions};
 use crate::twin::wall_motion::{SensorResponse, Settings};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 /// Replay a run record (or a campaign folder of them) through the DEM twin.
 #[derive(Debug, clap::Args)]
@@ -80,10 +78,7 @@ impl TwinCmd {
         let jobs = self
             .jobs
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
+        let stop = super::stop_flag()?;
         eprintln!(
             "twin: {} run(s) x {seeds} seed(s) = {} DEM runs, {jobs} at a time, model {}",
             records.len(),
