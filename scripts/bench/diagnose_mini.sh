@@ -34,7 +34,8 @@ for n in mini mini_cross_axis; do
     fi
 done
 rm -rf "$OUT/cache" "$OUT/mini_diag" "$OUT/mini_cross_axis_diag"
-runs_in_cache() { find "$OUT/cache" -name summary.json 2>/dev/null | wc -l; }
+mkdir -p "$OUT/cache"
+runs_in_cache() { { find "$OUT/cache" -name summary.json || true; } | wc -l; }
 declare -A WALL RUNS
 for n in mini mini_cross_axis; do
     label=$([[ $n == mini ]] && echo cold || echo warm)
