@@ -167,7 +167,7 @@ fn out_of(b: sim::physics::params::Bound) -> f64 {
     use sim::physics::params::Bound;
     match b {
         Bound::Positive | Bound::NonNegative => -1.0,
-        Bound::UnitInterval => 1.5,
+        Bound::UnitInterval | Bound::Fraction => 1.5,
     }
 }
 

@@ -29,6 +29,8 @@ pub enum Bound {
     NonNegative,
     /// In (0, 1].
     UnitInterval,
+    /// In [0, 1]: a strength or share that may be off.
+    Fraction,
 }
 
 impl Bound {
@@ -37,6 +39,7 @@ impl Bound {
             Bound::Positive => v > 0.0 && v.is_finite(),
             Bound::NonNegative => v >= 0.0 && v.is_finite(),
             Bound::UnitInterval => v > 0.0 && v <= 1.0,
+            Bound::Fraction => (0.0..=1.0).contains(&v),
         }
     }
 
@@ -45,6 +48,7 @@ impl Bound {
             Bound::Positive => "must be > 0",
             Bound::NonNegative => "must be >= 0",
             Bound::UnitInterval => "must lie in (0, 1]",
+            Bound::Fraction => "must lie in [0, 1]",
         }
     }
 }

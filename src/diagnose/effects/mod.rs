@@ -16,6 +16,7 @@ pub mod cohesion;
 pub mod cross_axis;
 pub mod gauge;
 pub mod polydispersity;
+pub mod restitution_speed;
 pub mod side_walls;
 pub mod teeth;
 
@@ -57,6 +58,7 @@ pub static LIBRARY: &[&dyn Effect] = &[
     &cross_axis::CrossAxisMotion,
     &polydispersity::Polydispersity,
     &cohesion::Cohesion,
+    &restitution_speed::RestitutionSpeed,
     &side_walls::SideWallFriction,
     &air_drag::AirDrag,
     &teeth::ToothHeight,

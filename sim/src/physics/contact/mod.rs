@@ -23,6 +23,7 @@
 pub mod damping;
 pub mod fused;
 pub mod hertz;
+pub mod hertz_viscoelastic;
 pub mod hooke;
 pub mod kernel;
 pub mod mindlin_no_slip;
@@ -45,11 +46,12 @@ use crate::Vec3;
 /// it (a model that does not fit is refused with a message that says so).
 pub const MAX_HISTORY: usize = 4;
 
-/// Per-pair coefficient capacity in f64 slots, summed over all parts of a model: what
-/// the paper's model needs (Hertz 2, Mindlin 3, type A 1). Each contact copies them into
-/// the kernel's block, so it is kept at what is needed; a part that needs more raises it
-/// (a model that does not fit is refused with a message that says so).
-pub const MAX_COEFFICIENTS: usize = 6;
+/// Per-pair coefficient capacity in f64 slots, summed over all parts of a model: the
+/// most a registered composition needs (`hertz_viscoelastic` 3, Mindlin 3, type A 1; the
+/// paper's model needs 6). Each contact copies them into the kernel's block, so it is
+/// kept at what is needed; a part that needs more raises it (a model that does not fit
+/// is refused with a message that says so).
+pub const MAX_COEFFICIENTS: usize = 7;
 
 /// A contact's history, each part's slots at its own offset ([`Slots::history`]).
 pub type History = [f64; MAX_HISTORY];

@@ -209,7 +209,19 @@ impl ContactModel {
                         values: &resolved,
                     };
                     let slots = &mut row[at.coefficients..at.coefficients + info.coefficients];
-                    part.pair_coefficients(&input, slots)?;
+                    // a part names a pair value it refuses by its own name; the user
+                    // wrote it as the pair's field
+                    part.pair_coefficients(&input, slots).map_err(|e| match e {
+                        SimError::Invalid { field: f, reason }
+                            if info
+                                .parameters
+                                .iter()
+                                .any(|q| q.scope == Scope::Pair && q.name == f) =>
+                        {
+                            SimError::invalid(field(f.as_str()), reason)
+                        }
+                        e => e,
+                    })?;
                 }
             }
         }

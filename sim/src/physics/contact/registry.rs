@@ -29,6 +29,7 @@ fn make<P: Registered>(params: &super::Values) -> Result<Box<dyn ContactPart>, S
 /// Every known part, one line each.
 pub const PARTS: &[Entry] = &[
     entry::<super::hertz::Hertz>(),
+    entry::<super::hertz_viscoelastic::HertzViscoelastic>(),
     entry::<super::hooke::Hooke>(),
     entry::<super::mindlin_no_slip::MindlinNoSlip>(),
     entry::<super::rolling_type_a::RollingTypeA>(),
