@@ -266,9 +266,12 @@ pub fn pool(runs: &[&RawComparison], prior: &SpreadPrior) -> [Option<Spread>; 5]
     for (k, slot) in out.iter_mut().enumerate() {
         let relative = k == 0 || k == 3;
         let (mut ss, mut dof) = (prior.sd[k] * prior.sd[k] * prior.dof, prior.dof);
+        // Two seeds' leave-one-out rms differences are one number twice (each seed's
+        // distance from the other): they hold no spread, so the RMSE needs three.
+        let least = if k == 4 { 3 } else { 2 };
         for r in runs {
             let v = seed_values(r, k);
-            if v.len() < 2 {
+            if v.len() < least {
                 continue;
             }
             let (m, sd) = mean_sd(&v);
@@ -450,6 +453,19 @@ mod tests {
         assert!(c.verdict.differs_at.contains(&"rc"), "{:?}", c.verdict);
         let rc = c.measure("rc").expect("rc");
         assert!(rc.relative_error.expect("err") < -0.35);
+    }
+
+    #[test]
+    fn two_seeds_give_the_rmse_no_spread_and_no_z() {
+        let seeds = [curve(0.5, 1.0, 3.0, 0.0), curve(0.55, 1.05, 3.0, 0.0)];
+        let r = compare_run(&curve(0.52, 1.02, 3.0, 0.01), &seeds, 3.1);
+        let s = pool(&[&r], &SpreadPrior::default());
+        assert!(s[4].is_none(), "{:?}", s[4]);
+        let c = finish(&r, &s);
+        let rmse = c.measure("rmse").expect("rmse");
+        assert!(rmse.z.is_none() && !rmse.differs, "{rmse:?}");
+        // R_c still has its two seeds' spread
+        assert!(c.measure("rc").expect("rc").z.is_some());
     }
 
     #[test]
