@@ -49,18 +49,7 @@ fn drop_case(spec: &ModelSpec, short_cuts: bool) -> Result<Simulation, SimError>
     b.model(spec.clone());
     b.time_step(fixed(0.1));
     b.short_cuts(short_cuts);
-    b.particle(sphere(
-        Vec3::new(0.0, 0.0, R),
-        Vec3::zeros(),
-        Vec3::zeros(),
-        g,
-    ));
-    b.particle(sphere(
-        Vec3::new(0.3 * R, 0.0, 3.2 * R),
-        Vec3::new(0.0, 0.0, -0.2),
-        Vec3::new(0.0, 30.0, 0.0),
-        g,
-    ));
+    two_beads_colliding(&mut b, g, 30.0);
     b.build()
 }
 

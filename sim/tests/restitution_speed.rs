@@ -71,18 +71,7 @@ fn two_beads(spec: ModelSpec) -> Simulation {
     let (mut b, g, _) = floor_world(coeffs(0.9, 0.8, 0.03), coeffs(0.3, 0.8, 0.03), gravity());
     b.model(spec);
     b.time_step(fixed(0.2));
-    b.particle(sphere(
-        Vec3::new(0.0, 0.0, R),
-        Vec3::zeros(),
-        Vec3::zeros(),
-        g,
-    ));
-    b.particle(sphere(
-        Vec3::new(0.3 * R, 0.0, 3.2 * R),
-        Vec3::new(0.0, 0.0, -0.2),
-        Vec3::new(0.0, 50.0, 0.0),
-        g,
-    ));
+    two_beads_colliding(&mut b, g, 50.0);
     b.build().expect("valid")
 }
 

@@ -81,6 +81,23 @@ pub fn sphere(pos: Vec3, vel: Vec3, omega: Vec3, material: MaterialId) -> NewPar
     }
 }
 
+/// Two beads of material `g` over the floor: one resting on it, one dropped on it off
+/// centre at 0.2 m/s and spinning at `spin_y` rad/s about y, so that they roll and slide.
+pub fn two_beads_colliding(b: &mut SimulationBuilder, g: MaterialId, spin_y: f64) {
+    b.particle(sphere(
+        Vec3::new(0.0, 0.0, R),
+        Vec3::zeros(),
+        Vec3::zeros(),
+        g,
+    ));
+    b.particle(sphere(
+        Vec3::new(0.3 * R, 0.0, 3.2 * R),
+        Vec3::new(0.0, 0.0, -0.2),
+        Vec3::new(0.0, spin_y, 0.0),
+        g,
+    ));
+}
+
 /// Static Hertz overlap of a sphere of radius R under its weight m g on a wall.
 pub fn static_overlap(sim: &Simulation, g: f64) -> f64 {
     let w = sim.world();
